@@ -10,6 +10,7 @@ start before and finish after the described sections).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -51,6 +52,21 @@ def _trig(d: np.ndarray) -> None:
     d[:, L.L_SIN_C] = np.sin(d[:, L.L_CANT])
 
 
+def grid(s0: float, s1: float, ds: float) -> np.ndarray:
+    """The chainages [m] of :func:`sample_line`'s grid on [s0, s1] with step ds (one beyond s1)."""
+    n = int(np.floor((s1 - s0) / ds)) + 2
+    return s0 + ds * np.arange(n)
+
+
+def _on_grid(values, s: np.ndarray) -> np.ndarray:
+    if callable(values):
+        return np.asarray(values(s), float) * np.ones(s.size)
+    v = np.asarray(values, float)
+    if v.shape != s.shape:
+        raise ValueError(f"grid values have shape {v.shape}, the grid {s.shape}")
+    return v
+
+
 def sample_line(
     s0: float,
     s1: float,
@@ -71,11 +87,14 @@ def sample_line(
         plane rolled about +x)
     gauge_widening : callable s -> total gauge widening [m]
     irregularity : callable s -> (y_left, z_left, y_right, z_right) [m], y right, z down
+
+    ``curvature``, ``cant`` and ``gauge_widening`` may instead be arrays of their values on
+    the grid (:func:`grid`).
     """
-    n = int(np.floor((s1 - s0) / ds)) + 2
-    s = s0 + ds * np.arange(n)
+    s = grid(s0, s1, ds)
+    n = s.size
     d = np.zeros((n, L.NLINE))
-    k = np.asarray(curvature(s), float) * np.ones(n)
+    k = _on_grid(curvature, s)
     d[:, L.L_CURV] = k
     d[:, L.L_DCURV] = np.gradient(k, ds)
     h = np.concatenate([[0.0], np.cumsum(0.5 * (k[1:] + k[:-1]) * ds)])
@@ -85,11 +104,11 @@ def sample_line(
     d[:, L.L_X] = np.concatenate([[0.0], np.cumsum(np.cos(hm) * ds)])
     d[:, L.L_Y] = np.concatenate([[0.0], np.cumsum(np.sin(hm) * ds)])
     if cant is not None:
-        c = np.asarray(cant(s), float) * np.ones(n)
+        c = _on_grid(cant, s)
         d[:, L.L_CANT] = c
         d[:, L.L_DCANT] = np.gradient(c, ds)
     if gauge_widening is not None:
-        d[:, L.L_GAUGE_HALF] = 0.5 * np.asarray(gauge_widening(s), float) * np.ones(n)
+        d[:, L.L_GAUGE_HALF] = 0.5 * _on_grid(gauge_widening, s)
     if irregularity is not None:
         yl, zl, yr, zr = irregularity(s)
         d[:, L.L_Y_LEFT] = yl
@@ -125,29 +144,7 @@ def from_track(line, irregularity=None, ds: float = 0.1, before: float = 0.0, af
     outside its sampled range. ``ramp = (s0, s1)`` fades the irregularity in linearly between
     the two chainages (zero before s0), so a train starts from its static state on smooth rails.
     """
-    from backend.physics.track import compile_line
-
-    geo = compile_line(line)
-    a, b = geo.start_chainage, geo.end_chainage
-    nominal = geo.nominal_gauge
-
-    def _eval(s):
-        s = np.asarray(s, float)
-        inside = (s >= a) & (s <= b)
-        ch = geo.at(np.clip(s, a, b))
-        return inside, ch
-
-    def curvature(s):
-        inside, ch = _eval(s)
-        return np.where(inside, ch["curvature"], 0.0)
-
-    def cant(s):
-        inside, ch = _eval(s)
-        return np.where(inside, ch["cant_angle"], 0.0)
-
-    def widening(s):
-        inside, ch = _eval(s)
-        return np.where(inside, ch["gauge"] - nominal, 0.0)
+    curvature, cant, widening, (a, b) = _track_grid(line, float(before), float(after), float(ds))
 
     irr = None
     if irregularity is not None:
@@ -165,3 +162,25 @@ def from_track(line, irregularity=None, ds: float = 0.1, before: float = 0.0, af
     samples = sample_line(a - before, b + after, ds, curvature, cant=cant, gauge_widening=widening,
                           irregularity=irr, name=getattr(line, "name", ""), described=(a, b))
     return samples.mirrored() if mirror else samples
+
+
+@lru_cache(maxsize=8)
+def _track_grid(line, before: float, after: float, ds: float):
+    """Curvature, cant angle and gauge widening of ``line`` on the grid of :func:`from_track`.
+
+    The same line is sampled for every load case of a wear prediction and every run of a
+    speed sweep; its compiled geometry does not change between them (``Line`` is frozen and
+    hashable), so the arrays are computed once (read-only, ~1 MB per 4.5 km).
+    """
+    from backend.physics.track import compile_line
+
+    geo = compile_line(line)
+    a, b = geo.start_chainage, geo.end_chainage
+    s = grid(a - before, b + after, ds)
+    inside = (s >= a) & (s <= b)
+    ch = geo.at(np.clip(s, a, b))
+    out = (np.where(inside, ch["curvature"], 0.0), np.where(inside, ch["cant_angle"], 0.0),
+           np.where(inside, ch["gauge"] - geo.nominal_gauge, 0.0))
+    for arr in out:
+        arr.flags.writeable = False
+    return (*out, (a, b))

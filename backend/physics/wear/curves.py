@@ -18,6 +18,7 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
 class ProfileInputError(ValueError):
@@ -177,27 +178,39 @@ def resample_uniform(lateral, height, n: int, single_valued: bool = False):
     return np.interp(t, s, lat), np.interp(t, s, hei)
 
 
-def signed_normal_distance(lat_ref, hei_ref, lat, hei, chunk: int = 256) -> np.ndarray:
+def signed_normal_distance(lat_ref, hei_ref, lat, hei) -> np.ndarray:
     """Depth of each node of the reference curve to the other curve along the inward normal [m].
 
     Positive when the other curve lies inside the material (worn); the nearest crossing of
     the normal line is taken. NaN where the normal line misses the other polyline."""
     n = inward_normals(lat_ref, hei_ref)
-    px, py = np.asarray(lat, dtype=float), np.asarray(hei, dtype=float)
-    ex, ey = np.diff(px)[None, :], np.diff(py)[None, :]
-    out = np.full(lat_ref.size, np.nan)
-    for lo in range(0, lat_ref.size, chunk):
-        hi = min(lo + chunk, lat_ref.size)
-        ox, oy = lat_ref[lo:hi, None], hei_ref[lo:hi, None]
-        dx, dy = n[lo:hi, 0:1], n[lo:hi, 1:2]
-        den = dx * ey - dy * ex
-        wx, wy = px[None, :-1] - ox, py[None, :-1] - oy
-        with np.errstate(divide="ignore", invalid="ignore"):
+    return _normal_crossings(np.ascontiguousarray(lat_ref, dtype=np.float64),
+                             np.ascontiguousarray(hei_ref, dtype=np.float64),
+                             np.ascontiguousarray(n[:, 0]), np.ascontiguousarray(n[:, 1]),
+                             np.ascontiguousarray(lat, dtype=np.float64), np.ascontiguousarray(hei, dtype=np.float64))
+
+
+@njit(cache=True)
+def _normal_crossings(ox, oy, nx, ny, px, py):
+    # the line o + t n against each segment p_k + u (p_k+1 - p_k), u in [0, 1]: the hit of
+    # smallest |t| (the first of equals), NaN without a hit
+    out = np.full(ox.size, np.nan)
+    for j in range(ox.size):
+        best = np.inf
+        for k in range(px.size - 1):
+            ex = px[k + 1] - px[k]
+            ey = py[k + 1] - py[k]
+            den = nx[j] * ey - ny[j] * ex
+            if not abs(den) > 1e-18:
+                continue
+            wx = px[k] - ox[j]
+            wy = py[k] - oy[j]
+            u = (wx * ny[j] - wy * nx[j]) / den
+            if u < -1e-9 or u > 1 + 1e-9:
+                continue
             t = (wx * ey - wy * ex) / den
-            u = (wx * dy - wy * dx) / den
-        hit = (np.abs(den) > 1e-18) & (u >= -1e-9) & (u <= 1 + 1e-9)
-        tt = np.where(hit, t, np.inf)
-        k = np.argmin(np.abs(tt), axis=1)
-        best = tt[np.arange(hi - lo), k]
-        out[lo:hi] = np.where(np.isfinite(best), best, np.nan)
+            if abs(t) < abs(best):
+                best = t
+        if np.isfinite(best):
+            out[j] = best
     return out

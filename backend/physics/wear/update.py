@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from . import curves
 from .patch import node_widths
@@ -59,20 +60,38 @@ def smooth_depth(nodes_s: np.ndarray, depth: np.ndarray, smoothing_length: float
     if smoothing_length <= 0 or not np.any(d):
         return d.copy()
     w = node_widths(s)
-    amount = d * w
-    out = np.zeros_like(d)
-    sigma = float(smoothing_length)
-    idx = np.nonzero(amount)[0]
-    for i in idx:
-        lo = np.searchsorted(s, s[i] - 4 * sigma)
-        hi = np.searchsorted(s, s[i] + 4 * sigma, side="right")
-        g = np.exp(-0.5 * ((s[lo:hi] - s[i]) / sigma) ** 2) * w[lo:hi]
-        tot = g.sum()
-        if tot <= 0:
+    return _smooth(np.ascontiguousarray(s), np.ascontiguousarray(d * w), np.ascontiguousarray(w),
+                   float(smoothing_length)) / w
+
+
+@njit(cache=True)
+def _smooth(s, amount, w, sigma):
+    n = s.size
+    out = np.zeros(n)
+    g = np.empty(n)
+    lo = 0
+    hi = 0
+    for i in range(n):
+        if amount[i] == 0.0:
+            continue
+        # the nodes within 4 sigma of node i: [lo, hi) (s increasing, so both only move on)
+        while lo < n and s[lo] < s[i] - 4.0 * sigma:
+            lo += 1
+        if hi < lo:
+            hi = lo
+        while hi < n and s[hi] <= s[i] + 4.0 * sigma:
+            hi += 1
+        tot = 0.0
+        for j in range(lo, hi):
+            u = (s[j] - s[i]) / sigma
+            g[j] = np.exp(-0.5 * u * u) * w[j]
+            tot += g[j]
+        if tot <= 0.0:
             out[i] += amount[i]
             continue
-        out[lo:hi] += amount[i] * g / tot
-    return out / w
+        for j in range(lo, hi):
+            out[j] += amount[i] * g[j] / tot
+    return out
 
 
 def depth_area(nodes_s: np.ndarray, depth: np.ndarray) -> float:
