@@ -38,7 +38,9 @@ of its cross-section projection on the lower envelope): online search and
 
 from __future__ import annotations
 
+import hashlib
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -140,6 +142,26 @@ def prepare_profile(profile, spacing: float = 1e-4, smoothing_window: float = 2e
         raise ContactInputError(f"{kind} profile {getattr(profile, 'source', '')!r}: needs >= 10 finite points")
     if np.any(np.diff(lat) <= 0):
         raise ContactInputError(f"{kind} profile {getattr(profile, 'source', '')!r}: lateral must increase")
+    key = (kind, float(spacing), float(smoothing_window), str(getattr(profile, "source", "")),
+           hashlib.blake2b(lat.tobytes() + b"|" + hgt.tobytes(), digest_size=16).digest())
+    hit = _PREPARED.get(key)
+    if hit is not None:
+        _PREPARED.move_to_end(key)
+        return hit
+    prepared = _prepare(kind, lat, hgt, spacing, smoothing_window, str(getattr(profile, "source", "")))
+    _PREPARED[key] = prepared
+    while len(_PREPARED) > _PREPARED_MAX:
+        _PREPARED.popitem(last=False)
+    return prepared
+
+
+# the same wheel meets every site's rail in a wear step, and the same rail every wheel: a
+# prepared profile is reused by content (~100 kB each)
+_PREPARED: OrderedDict = OrderedDict()
+_PREPARED_MAX = 64
+
+
+def _prepare(kind, lat, hgt, spacing, smoothing_window, source) -> PreparedProfile:
     seg = np.hypot(np.diff(lat), np.diff(hgt))
     sigma = np.concatenate(([0.0], np.cumsum(seg)))
     n = max(int(math.ceil(sigma[-1] / spacing)) + 1, 10)
@@ -157,7 +179,9 @@ def prepare_profile(profile, spacing: float = 1e-4, smoothing_window: float = 2e
     curv = (x1 * z2 - z1 * x2) / np.maximum((x1 * x1 + z1 * z1) ** 1.5, 1e-30)
     # keep strictly increasing lateral (arc-length resampling of a function stays monotone)
     keep = np.concatenate(([True], np.diff(x) > 1e-12))
-    return PreparedProfile(kind, x[keep], z[keep], angle[keep], curv[keep], str(getattr(profile, "source", "")))
+    # shared through the cache: nothing writes into these arrays (left writeable, since the
+    # compiled kernels would need read-only specialisations)
+    return PreparedProfile(kind, x[keep], z[keep], angle[keep], curv[keep], source)
 
 
 def parse_inclination(value) -> float:
@@ -1201,17 +1225,54 @@ def _assign_slots(pts: np.ndarray, last: np.ndarray, kslots: int, max_jump: floa
 
 def _track_slots(raw: np.ndarray, nres: np.ndarray, kslots: int, max_jump: float,
                  first_last: np.ndarray | None = None) -> np.ndarray:
-    """Assign the contact points at successive y to slots by continuity of lateral_rail."""
-    ny = raw.shape[0]
-    out = np.zeros((ny, kslots, NFIELD))
-    last = np.full(kslots, np.nan) if first_last is None else first_last.copy()
+    """Assign the contact points at successive y to slots by continuity of lateral_rail
+    (:func:`_assign_slots` at every y, compiled)."""
+    last = np.full(kslots, np.nan) if first_last is None else np.array(first_last, dtype=float)
+    return _track_slots_kernel(np.ascontiguousarray(raw, dtype=np.float64), np.asarray(nres, dtype=np.int64),
+                               int(kslots), float(max_jump), last)
+
+
+@njit(cache=True)
+def _track_slots_kernel(raw, nres, kslots, max_jump, last):
+    ny, _, nf = raw.shape
+    out = np.zeros((ny, kslots, nf))
     for i in range(ny):
-        pts = raw[i, : int(nres[i])]
-        assigned = _assign_slots(pts, last, kslots, max_jump)
-        last = np.full(kslots, np.nan)
-        for p, sl in assigned.items():
-            out[i, sl] = pts[p]
-            last[sl] = pts[p, F_LAT_RAIL]
+        n = nres[i]
+        # candidate (point, slot) pairs by rail-position distance; a stable sort keeps equal
+        # distances in (point, slot) order, as _assign_slots's sort of (d, p, sl) tuples
+        d = np.empty(n * kslots)
+        pp = np.empty(n * kslots, np.int64)
+        ss = np.empty(n * kslots, np.int64)
+        m = 0
+        for p in range(n):
+            for sl in range(kslots):
+                if np.isfinite(last[sl]):
+                    d[m] = abs(raw[i, p, F_LAT_RAIL] - last[sl])
+                    pp[m] = p
+                    ss[m] = sl
+                    m += 1
+        order = np.argsort(d[:m], kind="mergesort")
+        assigned = np.full(n, -1, np.int64)
+        free = np.ones(kslots, np.bool_)
+        for q in order:
+            if d[q] > max_jump or assigned[pp[q]] >= 0 or not free[ss[q]]:
+                continue
+            assigned[pp[q]] = ss[q]
+            free[ss[q]] = False
+        for p in range(n):
+            if assigned[p] >= 0:
+                continue
+            for sl in range(kslots):
+                if free[sl]:
+                    assigned[p] = sl
+                    free[sl] = False
+                    break
+        last[:] = np.nan
+        for p in range(n):
+            sl = assigned[p]
+            if sl >= 0:
+                out[i, sl, :] = raw[i, p, :]
+                last[sl] = raw[i, p, F_LAT_RAIL]
     return out
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from backend.physics.contact import geometry as G
 from backend.physics.contact.hertz import effective_modulus, hertz_ellipse_kernel, hertz_stiffness_coefficient
@@ -79,21 +80,43 @@ def bridge_point_jumps(points: np.ndarray) -> np.ndarray:
     Pairing: disappearing and appearing slots in order of their rail lateral position.
     """
     pts = np.array(points, dtype=float, copy=True)
-    ny = pts.shape[0]
-    for i in range(ny - 1):
-        v0 = pts[i, :, G.F_VALID] > 0.5
-        v1 = pts[i + 1, :, G.F_VALID] > 0.5
-        gone = np.flatnonzero(v0 & ~v1)
-        new = np.flatnonzero(~v0 & v1)
-        if gone.size == 0 or gone.size != new.size:
-            continue
-        gone = gone[np.argsort(pts[i, gone, G.F_LAT_RAIL])]
-        new = new[np.argsort(pts[i + 1, new, G.F_LAT_RAIL])]
-        perm = np.arange(pts.shape[1])
-        perm[gone] = new
-        perm[new] = gone
-        pts[i + 1:] = pts[i + 1:, perm, :]
+    _bridge(pts)
     return pts
+
+
+@njit(cache=True)
+def _bridge(pts):
+    ny, kk, _ = pts.shape
+    tmp = np.empty_like(pts[0])
+    for i in range(ny - 1):
+        gone = []
+        new = []
+        for k in range(kk):
+            v0 = pts[i, k, G.F_VALID] > 0.5
+            v1 = pts[i + 1, k, G.F_VALID] > 0.5
+            if v0 and not v1:
+                gone.append(k)
+            elif v1 and not v0:
+                new.append(k)
+        if len(gone) == 0 or len(gone) != len(new):
+            continue
+        g = np.array(gone)
+        nw = np.array(new)
+        lat_g = np.empty(g.size)
+        lat_n = np.empty(nw.size)
+        for j in range(g.size):
+            lat_g[j] = pts[i, g[j], G.F_LAT_RAIL]
+            lat_n[j] = pts[i + 1, nw[j], G.F_LAT_RAIL]
+        g = g[np.argsort(lat_g)]
+        nw = nw[np.argsort(lat_n)]
+        perm = np.arange(kk)
+        for j in range(g.size):
+            perm[g[j]] = nw[j]
+            perm[nw[j]] = g[j]
+        for r in range(i + 1, ny):
+            tmp[:, :] = pts[r]
+            for k in range(kk):
+                pts[r, k, :] = tmp[perm[k], :]
 
 
 class ProfilePairError(ValueError):
@@ -136,32 +159,39 @@ def check_table_continuity(table, wheel, rail, climb_limit: float) -> None:
 
 def augment_table(table, young_modulus: float, poisson_ratio: float, points: np.ndarray | None = None) -> np.ndarray:
     """(ny, K, NTF) augmented fields for one :class:`WheelRailTable` (or its relabelled ``points``)."""
-    pts = table.points if points is None else points
+    pts = np.ascontiguousarray(table.points if points is None else points, dtype=np.float64)
+    angle = pts[:, :, G.F_ANGLE]
+    return _augment(pts, np.cos(angle), np.sin(angle), effective_modulus(young_modulus, poisson_ratio),
+                    float(poisson_ratio), KALKER_TABLE_A_LT_B, KALKER_TABLE_A_GT_B)
+
+
+@njit(cache=True)
+def _augment(pts, cos_angle, sin_angle, e_star, poisson_ratio, table_lt, table_gt):
     ny, kk, _ = pts.shape
     out = np.zeros((ny, kk, L.NTF))
-    e_star = effective_modulus(young_modulus, poisson_ratio)
     for i in range(ny):
         for k in range(kk):
-            p = pts[i, k]
-            if p[G.F_VALID] < 0.5:
+            if pts[i, k, G.F_VALID] < 0.5:
                 continue
-            a_c, b_c = p[G.F_A], p[G.F_B]
+            a_c = pts[i, k, G.F_A]
+            b_c = pts[i, k, G.F_B]
             out[i, k, L.T_VALID] = 1.0
-            out[i, k, L.T_GAP] = p[G.F_GAP]
-            out[i, k, L.T_RADIUS] = p[G.F_RADIUS]
-            out[i, k, L.T_ANGLE] = p[G.F_ANGLE]
-            out[i, k, L.T_COS_ANGLE] = np.cos(p[G.F_ANGLE])
-            out[i, k, L.T_SIN_ANGLE] = np.sin(p[G.F_ANGLE])
-            out[i, k, L.T_LAT_WHEEL] = p[G.F_LAT_WHEEL]
-            out[i, k, L.T_LAT_RAIL] = p[G.F_LAT_RAIL]
+            out[i, k, L.T_GAP] = pts[i, k, G.F_GAP]
+            out[i, k, L.T_RADIUS] = pts[i, k, G.F_RADIUS]
+            out[i, k, L.T_ANGLE] = pts[i, k, G.F_ANGLE]
+            out[i, k, L.T_COS_ANGLE] = cos_angle[i, k]
+            out[i, k, L.T_SIN_ANGLE] = sin_angle[i, k]
+            out[i, k, L.T_LAT_WHEEL] = pts[i, k, G.F_LAT_WHEEL]
+            out[i, k, L.T_LAT_RAIL] = pts[i, k, G.F_LAT_RAIL]
             out[i, k, L.T_CURV_A] = a_c
             out[i, k, L.T_CURV_B] = b_c
             out[i, k, L.T_HERTZ_C] = hertz_stiffness_coefficient(a_c, b_c, e_star)
             sa, sb, _, _ = hertz_ellipse_kernel(1.0, a_c, b_c, e_star)
             out[i, k, L.T_SEMI_A] = sa
             out[i, k, L.T_SEMI_B] = sb
-            c = kalker_coefficients_kernel(sa / sb, poisson_ratio, KALKER_TABLE_A_LT_B, KALKER_TABLE_A_GT_B)
-            out[i, k, L.T_C11:L.T_C33 + 1] = c
+            c = kalker_coefficients_kernel(sa / sb, poisson_ratio, table_lt, table_gt)
+            for j in range(4):
+                out[i, k, L.T_C11 + j] = c[j]
     return out
 
 
