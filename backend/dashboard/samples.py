@@ -151,6 +151,7 @@ def seed_sample_forecast(session_factory: Any, *, wheel_id: int | None = None, f
     from backend.database import utcnow
     from backend.forecasts.models import PredictedProfile, WearForecast, WheelForecast
     from backend.physics.profiles import Profile, measure_wheel, standard_profile
+    from backend.physics.wear.mileage import WEAR_MODEL_VERSION
     from backend.profiles.models import pack_coords
 
     if measurement_id is not None:
@@ -209,7 +210,7 @@ def seed_sample_forecast(session_factory: Any, *, wheel_id: int | None = None, f
         _sample_rails(session, fc.id, report_km)
         fc.result = {"reports": reports, "forecast": forecast_doc, "mileage_km": [0.0, *report_km],
                      "worn_area_mm2": {w: [ms["worn_area_mm2"] for _, ms in s] for w, s in series.items()},
-                     "synthetic": True}
+                     "synthetic": True, "wear_model_version": WEAR_MODEL_VERSION}
         session.commit()
         return int(fc.id)
 

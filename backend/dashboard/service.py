@@ -195,6 +195,12 @@ def _rounded(values: Any, digits: int = 4) -> list[float | None]:
     return [None if not np.isfinite(v) else float(v) for v in arr]
 
 
+def _wear_model_status(result: Any) -> dict[str, Any]:
+    from backend.physics.wear.mileage import wear_model_status
+
+    return wear_model_status(result if isinstance(result, dict) else None)
+
+
 def forecast_progression(session: Session, forecast_id: int) -> dict[str, Any] | None:
     """A forecast with its predicted profiles (mm), wear depth along each profile against the
     starting profile, and the km/date to each limit; None when there is no such forecast."""
@@ -267,7 +273,7 @@ def forecast_progression(session: Session, forecast_id: int) -> dict[str, Any] |
         "wheel_id": fc.wheel_id, "wheel": wheel_label, "fleet_id": fc.fleet_id, "measurement_id": fc.measurement_id,
         "steps_done": fc.steps_done, "start_date": fc.start_date, "km_per_day": fc.km_per_day, "trigger": fc.trigger,
         "created_at": fc.created_at, "finished_at": fc.finished_at, "result": fc.result,
-        "wheels": sorted(by_wheel), "profiles": profiles, "bases": bases, "limits": limits,
+        **_wear_model_status(fc.result), "wheels": sorted(by_wheel), "profiles": profiles, "bases": bases, "limits": limits,
         "line": _scenario_line(session, fc),
     }
 
@@ -346,7 +352,8 @@ def list_forecasts(session: Session, *, wheel_id: int | None = None, limit: int 
         q = q.where(f.wheel_id == wheel_id)
     return [{"id": r.id, "job_id": r.job_id, "status": r.status, "wheel_id": r.wheel_id, "fleet_id": r.fleet_id,
              "trigger": r.trigger, "created_at": r.created_at, "finished_at": r.finished_at,
-             "scenario": (r.params or {}).get("scenario") if isinstance(r.params, dict) else None}
+             "scenario": (r.params or {}).get("scenario") if isinstance(r.params, dict) else None,
+             "wear_model_version": _wear_model_status(r.result)["wear_model_version"]}
             for r in session.scalars(q)]
 
 

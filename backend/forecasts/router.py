@@ -134,6 +134,9 @@ def read_forecast(forecast_id: int, request: Request, session: SessionDep) -> An
                  "measures": p.measures} for p in session.scalars(
         select(PredictedProfile).where(PredictedProfile.forecast_id == fc.id).order_by(PredictedProfile.id))]
     from backend.forecasts.rails import forecast_rail_keys
+    from backend.physics.wear.mileage import wear_model_status
 
+    # a forecast made by an earlier wear model (stored before its version was recorded: 1) says so
     return {**row_dict(fc, FORECAST_COLUMNS), "params": fc.params, "wheels": wheels, "predicted_profiles": profiles,
-            "result": fc.result, "today": date.today().isoformat(), **forecast_rail_keys(session, fc.id)}
+            "result": fc.result, **wear_model_status(fc.result), "today": date.today().isoformat(),
+            **forecast_rail_keys(session, fc.id)}

@@ -294,7 +294,13 @@ async function loadForecast(id, prefetched, railsPrefetched) {
   }
   const railZoom = document.getElementById("rail-zoom-button");
   if (!railZoom.dataset.bound) { railZoom.dataset.bound = "true"; railZoom.addEventListener("click", toggleRailZoom); }
-  setState("wear-status", "ok", `${fc.wheels.length} wheel position(s), report mileages ${kms.map(fmtKm).join(", ")} km; ${fc.status}${fc.finished_at ? " " + fc.finished_at.slice(0, 16).replace("T", " ") : ""}`);
+  const summary = `${fc.wheels.length} wheel position(s), report mileages ${kms.map(fmtKm).join(", ")} km; ${fc.status}${fc.finished_at ? " " + fc.finished_at.slice(0, 16).replace("T", " ") : ""}`;
+  if (fc.wear_model_current === false) {
+    // made by an earlier wear model: its figures are not comparable with today's, say so
+    setState("wear-status", "error", `${summary}. Made by wear model version ${fc.wear_model_version}, not the current one: ${fc.wear_model_note}`, ["Jobs →", "/static/jobs.html"]);
+  } else {
+    setState("wear-status", "ok", summary);
+  }
   const preferred = fc.profiles.find((p) => p.wheel_id && p.wheel_id === fc.wheel_id)?.wheel;
   state.km = null;
   await plotlyReady;

@@ -97,6 +97,17 @@ def test_forecast_progression_depth_against_the_measured_start(api, factory):
     listed = api.get("/api/v1/dashboard/forecasts", params={"wheel_id": wheel_id}).json()
     assert [f["id"] for f in listed] == [fid]
     assert api.get("/api/v1/dashboard/forecasts/999999").status_code == 404
+    # a forecast stored before the wear model's version was recorded is flagged as an earlier model's
+    assert body["wear_model_current"] is True and listed[0]["wear_model_version"] == body["wear_model_version"]
+    from backend.forecasts.models import WearForecast
+
+    with factory() as s:
+        fc_row = s.get(WearForecast, fid)
+        fc_row.result = {k: v for k, v in fc_row.result.items() if k != "wear_model_version"}
+        s.commit()
+    for old in (api.get(f"/api/v1/dashboard/forecasts/{fid}").json(), api.get(f"/api/v1/forecasts/{fid}").json()):
+        assert old["wear_model_version"] == 1 and old["wear_model_current"] is False
+        assert "24.5" in old["wear_model_note"]
 
 
 def test_run_q_over_p_intervals_on_the_full_rate_signal(api, factory):

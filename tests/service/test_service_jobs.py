@@ -64,6 +64,11 @@ def test_wear_forecast_over_rest(service):
     wait_job(c, r.json()["job_url"], timeout_s=240)
     fc = c.get(r.json()["result_url"]).json()
     assert fc["status"] == "done"
+    # the stored result says which wear model made it
+    from backend.physics.wear.mileage import WEAR_MODEL_VERSION
+
+    assert fc["result"]["wear_model_version"] == fc["wear_model_version"] == WEAR_MODEL_VERSION
+    assert fc["wear_model_current"] is True
     assert {w["wheel"] for w in fc["wheels"]} >= {"axle1_left", "axle1_right"}
     assert {p["mileage_km"] for p in fc["predicted_profiles"]} == {20000.0}
     listed = c.get("/api/v1/forecasts", params={"fleet": f"ding-{service.name}"}).json()

@@ -38,6 +38,18 @@ from .measures import MeasureError, rail_measures, wheel_measures
 from .update import BALANCE_TOLERANCE, DEFAULT_SMOOTHING_LENGTH, apply_depth, smooth_depth, volume_balance
 
 DEFAULT_REPORT_KM = (30000.0, 60000.0, 90000.0)
+
+# Version of the wear model's results, stored with every prediction (``to_dict``) so that a
+# forecast kept for years says which model made it. Raise it when a change moves results.
+WEAR_MODEL_VERSION = 2
+WEAR_MODEL_HISTORY = {
+    1: "before 2026-12-12 (commits before 0d03ce0 and d8969a0): Ding2022 eq. 7 read as micrograms per metre "
+       "rolled, about 24.5 times less wear than the current reading; in reverse runs each wheel's rail wear was "
+       "put on the opposite rail. Its wear depths, mileages to limit and rail wear are not comparable with "
+       "version 2: re-run the forecast.",
+    2: "from 2026-12-12: eq. 7 as worn profile area per km rolled (mm^2/km, D in mm; pi f mm^3 of wheel per km), "
+       "each wheel on its own side's rail in both directions, step control on the smoothed depth.",
+}
 INTEGRATORS = ("euler", "heun")
 
 
@@ -217,7 +229,19 @@ class WearPrediction:
         forecast = {
             wheel_name(k): {"limit_reached_km": dict(v)} for k, v in self.forecast.items()
         }
-        return {"reports": reports, "forecast": forecast, "max_balance_error": max(self.balance_errors, default=0.0)}
+        return {"reports": reports, "forecast": forecast, "max_balance_error": max(self.balance_errors, default=0.0),
+                "wear_model_version": WEAR_MODEL_VERSION}
+
+
+def wear_model_status(result: Mapping | None) -> dict:
+    """``wear_model_version`` of a stored prediction (``to_dict`` output; 1 when it carries
+    none: stored before versions were recorded), whether it is the current model's, and the
+    history note of its version."""
+    if result is None:
+        return {"wear_model_version": None, "wear_model_current": None, "wear_model_note": None}
+    version = int(result.get("wear_model_version", 1))
+    return {"wear_model_version": version, "wear_model_current": version == WEAR_MODEL_VERSION,
+            "wear_model_note": WEAR_MODEL_HISTORY.get(version)}
 
 
 def wheel_name(key) -> str:

@@ -227,3 +227,18 @@ def test_a_wheel_worn_past_the_model_range_stops_the_prediction(s1002, rail60):
     # the same run at scale 1 stays within the range
     p = _predict(s1002, rail60, mix, to_km=30000.0, report_km=(30000.0,), step_km=30000.0, depth_step=None)
     assert max(max(v) for v in p.wheel_max_depth.values()) < MAX_WHEEL_DEPTH
+
+
+def test_stored_predictions_carry_the_wear_model_version():
+    """A forecast kept for years says which model made it: ``to_dict`` records the version;
+    a result stored before versions were recorded (no key) is version 1, the μg/m reading of
+    Ding2022 eq. 7 (24.5x less wear), and is flagged as not current."""
+    from backend.physics.wear.mileage import WEAR_MODEL_HISTORY, WEAR_MODEL_VERSION, wear_model_status
+
+    assert WEAR_MODEL_VERSION == max(WEAR_MODEL_HISTORY) == 2
+    old = wear_model_status({"forecast": {}, "max_balance_error": 0.0})
+    assert old["wear_model_version"] == 1 and old["wear_model_current"] is False
+    assert "24.5" in old["wear_model_note"] and "re-run" in old["wear_model_note"]
+    now = wear_model_status({"wear_model_version": WEAR_MODEL_VERSION})
+    assert now["wear_model_current"] is True and now["wear_model_note"] == WEAR_MODEL_HISTORY[WEAR_MODEL_VERSION]
+    assert wear_model_status(None)["wear_model_version"] is None
