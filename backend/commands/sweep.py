@@ -103,6 +103,14 @@ def _print_table(doc: dict[str, Any]) -> None:
         ch = "n/a (a safe speed is none)" if change is None else f"{change:+g} km/h"
         gov = f"governing {eff['governing_criterion']}" + (" (changed)" if eff["governing_changed"] else "")
         print(f"\nwear effect {state} vs {eff['reference']}: safe speed {ch}; {gov}")
+    for state, jumps in doc.get("contact_jumps", {}).items():
+        if jumps:
+            j = jumps[0]
+            print(f"\nwarning: {state}: the contact point jumps across the wheel in {len(jumps)} place(s) of the "
+                  f"contact tables, largest {j['jump_mm']:.1f} mm ({j['from_mm']:.1f} -> {j['to_mm']:.1f} mm on the "
+                  f"{j['side']} wheel {j['wheel']!r} at y = {j['y_mm']:.1f} mm): a conformal pair that the Hertz "
+                  f"point contact does not describe; criteria on those wheels are not a finding until checked "
+                  f"(e.g. with [solver] table_step_mm 0.1 and 0.05)")
     t = doc["timing"]
     eff = t["parallel_efficiency"]
     print(f"\nwall time {t['wall_time_s']:.2f} s on {t['workers']} worker(s)"
@@ -151,6 +159,16 @@ def _sweep(args) -> int:
         return 1
     doc = result.to_dict()
     doc["scenario"] = str(args.scenario)
+    if args.evaluator is None:
+        from backend.physics.assessment.sweep import state_contact_jumps
+        from backend.physics.scenario import ScenarioError
+
+        # conformal wheel/rail pairs: a contact point jumping across the wheel makes that wheel's
+        # criteria depend on the contact-table step (docs/studies/zhou2023.md)
+        try:
+            doc["contact_jumps"] = {st: state_contact_jumps(scenario, st) for st in states}
+        except ScenarioError as exc:
+            print(f"{prog}: contact check: {exc}", file=sys.stderr)
     if args.json:
         print(json.dumps(doc, indent=2))
     else:

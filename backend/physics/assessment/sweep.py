@@ -154,6 +154,20 @@ def predicted_wear_state(directory: str | Path, name: str = PREDICTED_STATE, rai
     return register_wear_state(state) if register else state
 
 
+def state_contact_jumps(scenario, state: str, cars: int = 1) -> list[dict]:
+    """Contact points that jump from tread to flange (``profile_contact.contact_jumps``) in
+    the contact tables of a wear state's wheel/rail pairs on ``scenario``'s track. Such a pair is
+    conformal there: the single-point Hertz tables do not describe it and a run's criteria on
+    that wheel depend on the table step; the sweep reports them with the decision."""
+    from backend.physics.solver.simulation import contact_jumps_of
+
+    from .adapters import _load_scenario, simulate_kwargs
+
+    sc = _load_scenario(scenario)
+    kw = simulate_kwargs(SweepCase(sc, 1.0, state, 0, cars))
+    return contact_jumps_of(sc, cars=cars, wheel_profiles=kw.get("wheel_profiles"), rail_profiles=kw.get("rail_profiles"))
+
+
 def wear_state(name: str) -> WearState:
     """The :class:`WearState` of a name (:data:`WEAR_STATES`)."""
     try:

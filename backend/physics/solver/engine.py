@@ -34,6 +34,9 @@ class ContactSetup:
     table_header: np.ndarray = field(default_factory=lambda: np.array([[-0.05, 0.1, 2.0, 1.0, float(L.NTF)]]))
     table_data: np.ndarray = field(default_factory=lambda: np.zeros((1, 2 * L.NTF)))
     description: str = ""
+    # contact points jumping across a wheel in the tables (profile_contact.contact_jumps): the
+    # distinct profile pairs, numbered from 1
+    jumps: tuple = ()
 
 
 @dataclass

@@ -119,6 +119,60 @@ def _bridge(pts):
                 pts[r, k, :] = tmp[perm[k], :]
 
 
+#: A contact point that jumps farther than this across the wheel between two table nodes [m]
+#: while its contact angle turns by more than CONFORMAL_ANGLE [rad] is reported
+#: (:func:`contact_jumps`): the pair is conformal from tread to flange there. New S1002 on 60E1
+#: at 1:40 jumps 10-11.5 mm at |Δδ| <= 0.18 rad (the classic tread jump, not reported); the
+#: predicted 90 000 km LMA wheels on their worn R 100 m rail jump 24-28 mm, δ 0.06 -> 0.86-1.47.
+CONFORMAL_JUMP = 0.010
+CONFORMAL_ANGLE = 0.5
+
+
+def contact_jumps(points: np.ndarray, y: np.ndarray, climb_limit: float, min_jump: float = CONFORMAL_JUMP,
+                  min_angle: float = CONFORMAL_ANGLE) -> list[dict]:
+    """Where the contact point of a per-wheel table jumps across the wheel (before bridging).
+
+    A jump is a node interval, within |y| <= ``climb_limit``, across which a slot's point (or a
+    disappearing point and the one :func:`bridge_point_jumps` joins it with) moves more than
+    ``min_jump`` along the wheel profile while its contact angle turns by more than
+    ``min_angle``; either way the table interpolates one contact between two places of the
+    wheel, and here between tread and flange. Between two gap minima separated by a hump lower than the
+    table's prominence (50 µm, below a static penetration of ~100 µm) the surfaces are
+    conformal: the load spreads over one wide patch, which the single-point Hertz contact of the
+    tables does not describe. Bridged over one table interval, such a jump makes the contact
+    angle and position swing over the whole width in a fraction of a mm of y, and the dynamics
+    of that wheel then depend on the table step (docs/studies/zhou2023.md, predicted state).
+
+    Returns
+    -------
+    list of dict
+        ``y_mm`` (the node before the jump), ``from_mm``/``to_mm`` (lateral position on the
+        wheel profile from the flange back), ``jump_mm``; largest jump first.
+    """
+    out = []
+    for i in range(len(y) - 1):
+        if abs(y[i]) > climb_limit + 1e-12 or abs(y[i + 1]) > climb_limit + 1e-12:
+            continue
+        v0 = points[i, :, G.F_VALID] > 0.5
+        v1 = points[i + 1, :, G.F_VALID] > 0.5
+        pairs = [(k, k) for k in np.flatnonzero(v0 & v1)]  # a slot that carries on (or was reused)
+        gone = np.flatnonzero(v0 & ~v1)
+        new = np.flatnonzero(~v0 & v1)
+        if gone.size and gone.size == new.size:
+            gone = gone[np.argsort(points[i, gone, G.F_LAT_RAIL])]
+            new = new[np.argsort(points[i + 1, new, G.F_LAT_RAIL])]
+            pairs += list(zip(gone, new, strict=True))
+        for a, b in pairs:
+            w0, w1 = points[i, a, G.F_LAT_WHEEL], points[i + 1, b, G.F_LAT_WHEEL]
+            turn = abs(points[i + 1, b, G.F_ANGLE] - points[i, a, G.F_ANGLE])
+            if abs(w1 - w0) > min_jump and turn > min_angle:
+                out.append({"y_mm": float(y[i] * 1e3), "from_mm": float(w0 * 1e3), "to_mm": float(w1 * 1e3),
+                            "jump_mm": float(abs(w1 - w0) * 1e3),
+                            "angle_from_rad": float(points[i, a, G.F_ANGLE]),
+                            "angle_to_rad": float(points[i + 1, b, G.F_ANGLE])})
+    return sorted(out, key=lambda j: -j["jump_mm"])
+
+
 class ProfilePairError(ValueError):
     """A wheel/rail profile pair whose contact table cannot carry the dynamics."""
 
@@ -223,6 +277,7 @@ def profile_contact(
         raise ValueError(f"contact.creep: unknown {creep!r}; accepted: {sorted(CREEP_LAWS)}")
     cache: dict[tuple[int, int], tuple[int, int]] = {}
     tables = []
+    jumps: list[dict] = []
     index = np.zeros((len(wheel_pairs), 2))
     for w, (wl, wr) in enumerate(wheel_pairs):
         key = (id(wl), id(wr))
@@ -236,6 +291,9 @@ def profile_contact(
                                        max_points=assembly.max_points, prominence=assembly.prominence)
                 check_table_continuity(t, wl if side == "left" else wr,
                                        rail_left if side == "left" else rail_right, assembly.climb_limit)
+                for j in contact_jumps(t.points, t.y, assembly.climb_limit):
+                    jumps.append({"pair": w + 1, "side": side,
+                                  "wheel": _profile_name(wl if side == "left" else wr), **j})
                 tables.append((t, augment_table(t, young_modulus, poisson_ratio, bridge_point_jumps(t.points))))
                 ids.append(len(tables) - 1)
             cache[key] = (ids[0], ids[1])
@@ -265,4 +323,4 @@ def profile_contact(
     cp[L.CP_RAIL_VELOCITY] = 1.0 if rail_velocity_in_creepage else 0.0
     desc = (f"profile tables: {len(tables)} wheels, K = {kk}, y in ±{assembly.y_max * 1e3:.0f} mm, "
             f"climb limit {assembly.climb_limit * 1e3:.0f} mm")
-    return ContactSetup(cp, header, data, desc), index
+    return ContactSetup(cp, header, data, desc, tuple(jumps)), index

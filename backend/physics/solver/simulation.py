@@ -132,6 +132,19 @@ def _contact(scenario: Scenario, n_wheelsets: int, wheel_profiles, rail_profiles
     return setup, index
 
 
+def contact_jumps_of(scenario: Scenario, *, cars: int = 1, wheel_profiles=None, rail_profiles=None) -> list[dict]:
+    """Contact points jumping across a wheel in the tables ``simulate`` would build for these
+    profiles (:func:`backend.physics.solver.profile_contact.contact_jumps`; [] for conical
+    contact). The same contact tables, without running the dynamics."""
+    try:
+        params = with_overrides(parameter_set(scenario.vehicle.parameter_set), scenario.vehicle.overrides)
+    except VehicleParameterError as exc:
+        raise ScenarioError(str(exc)) from None
+    n_wheelsets = build_train(params, int(cars)).ws.shape[0]
+    setup, _ = _contact(scenario, n_wheelsets, wheel_profiles, rail_profiles, params)
+    return sorted(getattr(setup, "jumps", ()), key=lambda j: -j["jump_mm"])
+
+
 def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_kind: str, spectrum: str | None,
           seed: int, start: float | None = None) -> tuple[LineSamples, Any]:
     from backend.physics.track import LineFormatError, line_by_name, read_line, synthesize_rails
@@ -304,6 +317,7 @@ def simulate(
                                    "seed": seed_v}
     res.summary["vehicle"] = {"parameter_set": params.name, "static_axle_load_kN": params.static_axle_load / 1e3}
     res.summary["contact"] = scenario.solver.contact
+    res.summary["contact_jumps"] = list(getattr(contact, "jumps", ()))
     res.channels = _select(res.channels, scenario.channels)
     res.channels["static_axle_load"] = np.array(params.static_axle_load)
     res.channels["friction"] = np.array(friction)

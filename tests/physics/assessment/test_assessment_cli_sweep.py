@@ -78,3 +78,23 @@ def test_bad_scenario_exits_2(capsys):
     code = main(["sweep", "no/such/scenario.toml", "--speeds", "5", "--states", "new-new", "--workers", "1"])
     assert code == 2
     assert "scenario file not found" in capsys.readouterr().err
+
+
+def test_sweep_table_warns_of_conformal_contact_jumps(capsys):
+    """A state whose contact tables jump from tread to flange (profile_contact.contact_jumps) is
+    named under the decisions, with the largest jump, so its failures are not read as findings."""
+    from backend.commands.sweep import _print_table
+
+    assert main(["sweep", "x.toml", "--speeds", "5,25", "--states", "new-new", "--workers", "1",
+                 "--evaluator", FAKE, "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    doc["contact_jumps"] = {"new-new": [{"pair": 1, "side": "right", "wheel": "w.whl", "y_mm": 5.3, "from_mm": 59.3,
+                                         "to_mm": 35.2, "jump_mm": 24.1, "angle_from_rad": 0.06,
+                                         "angle_to_rad": 0.86}]}
+    _print_table(doc)
+    out = capsys.readouterr().out
+    assert "warning: new-new: the contact point jumps across the wheel in 1 place(s)" in out
+    assert "largest 24.1 mm (59.3 -> 35.2 mm on the right wheel 'w.whl' at y = 5.3 mm)" in out
+    doc["contact_jumps"] = {"new-new": []}
+    _print_table(doc)
+    assert "warning" not in capsys.readouterr().out

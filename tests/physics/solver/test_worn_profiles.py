@@ -125,3 +125,53 @@ def test_incompatible_pair_refused():
     r = _one(read_profile(WORN_RAIL))
     with pytest.raises(ProfilePairError, match=r"worn_high_mileage\.prw.*site_b_hr\.prr.*no contact point"):
         profile_contact([(w, w)], r, r, TrackAssembly(wheel_radius=0.365))
+
+
+PREDICTED_WHEEL = ROOT / "tests" / "data" / "predicted" / "lma_90000km_axle4_right.whl"
+PREDICTED_RAIL = ROOT / "tests" / "data" / "predicted" / "r100_outer_rail_90000km.ban"
+
+
+def test_contact_jumps_finds_a_tread_to_flange_jump_within_one_slot():
+    """A slot whose point moves 24 mm along the wheel and turns from 0.06 to 0.86 rad between two
+    nodes is reported; a 10 mm jump with a 0.03 rad turn (S1002/60E1's tread jump) is not."""
+    from backend.physics.solver.profile_contact import contact_jumps
+
+    y = np.array([0.0052, 0.0053, 0.0054, 0.0055])
+    pts = np.zeros((4, 2, G.NFIELD))
+    pts[:, 0, G.F_VALID] = 1.0
+    pts[:, 0, G.F_LAT_WHEEL] = [0.0594, 0.0593, 0.0352, 0.0341]
+    pts[:, 0, G.F_ANGLE] = [0.06, 0.06, 0.86, 0.98]
+    (j,) = contact_jumps(pts, y, climb_limit=0.02)
+    assert j["y_mm"] == pytest.approx(5.3, abs=1e-9) and j["jump_mm"] == pytest.approx(24.1, abs=1e-9)
+    assert (j["angle_from_rad"], j["angle_to_rad"]) == (0.06, 0.86)
+    tread = pts.copy()
+    tread[:, 0, G.F_LAT_WHEEL] = [0.0720, 0.0722, 0.0620, 0.0615]
+    tread[:, 0, G.F_ANGLE] = [0.03, 0.03, 0.06, 0.06]
+    assert contact_jumps(tread, y, climb_limit=0.02) == []
+    # the same jump through a disappearing and an appearing slot (what bridge_point_jumps joins)
+    split = np.zeros((4, 2, G.NFIELD))
+    split[:2, 0] = pts[:2, 0]
+    split[2:, 1] = pts[2:, 0]
+    assert [round(x["jump_mm"], 6) for x in contact_jumps(split, y, climb_limit=0.02)] == [24.1]
+    assert contact_jumps(pts, y, climb_limit=0.005) == []  # beyond the climb limit: not reported
+
+
+def test_predicted_conformal_pair_is_reported_and_new_pairs_are_not():
+    """docs/studies/zhou2023.md (predicted state): the 90 000 km LMA wheel on its own worn R 100 m
+    rail is conformal from tread to flange root, so its table's contact point jumps ~24-28 mm along
+    the wheel in one 0.2 mm step of y with the contact angle turning from ~0.06 to > 0.8 rad; the
+    sweep reports it. New S1002 (the yard's wheel) and new LMA on new 60E1 have no such jump."""
+    from backend.physics.solver.simulation import contact_jumps_of
+
+    sc = load_scenario(SCENARIO)
+    new_lma = standard_profile("LMA")
+    worn = read_profile(PREDICTED_WHEEL)
+    rail = read_profile(PREDICTED_RAIL)
+    jumps = contact_jumps_of(sc, wheel_profiles=[(new_lma, worn)] * 4, rail_profiles=(rail, rail))
+    assert jumps, "the predicted pair's tread-to-flange jump was not found"
+    j = jumps[0]
+    assert j["side"] == "right" and 4.0 <= j["y_mm"] <= 7.0, j
+    assert j["jump_mm"] > 20.0 and j["from_mm"] > 50.0 and j["to_mm"] < 40.0, j
+    assert j["angle_from_rad"] < 0.1 and j["angle_to_rad"] > 0.8, j
+    assert contact_jumps_of(sc) == []  # the scenario's own new S1002 on new 60E1
+    assert contact_jumps_of(sc, wheel_profiles=new_lma) == []
