@@ -163,7 +163,10 @@ def _render_sweep(session: Session, sweep_id: int, csv_wanted: bool) -> Response
                           "seeds": sweep.seeds, "cases": len(service.cases(sweep)),
                           "cases_done": service.count_done(session, sweep), "criteria": criteria,
                           "decision": per_state, "decisions": decisions,
-                          "wear_effect": (sweep.result or {}).get("wear_effect")})
+                          "wear_effect": (sweep.result or {}).get("wear_effect"),
+                          # per state: where the contact point jumps from tread to flange (a conformal
+                          # pair: its criteria depend on the contact-table step); null: not checked
+                          "contact_jumps": (sweep.result or {}).get("contact_jumps")})
 
 
 @router.get("/decisions", response_model=Page, responses={**CSV_RESPONSES, **problem_responses(422)})

@@ -27,6 +27,7 @@ def test_sweep_over_rest_fans_out_and_decides(service):
     assert "max_q_over_p" in {row["criterion"] for row in sweep["criteria"]}
     decision = sweep["decision"]["new-new"]
     assert decision["safe_speed_kmh"] in (None, 10.0, 15.0)
+    assert sweep["contact_jumps"] == {"new-new": []}  # new S1002 on new 60E1: no tread-to-flange jump
     # the 5 m stretch overlaps the first straight and the first curve of the yard line
     runs = c.get("/api/v1/runs", params={"sweep_id": sweep["id"]}).json()
     assert runs["total"] == 2

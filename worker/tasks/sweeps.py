@@ -156,6 +156,19 @@ def _evaluate(case: Any, profile: Any, evaluator_name: str | None) -> tuple[dict
     return result.summary, result.channels, assessment.to_dict()
 
 
+def _contact_jumps(scenario: Any, states: Any) -> dict[str, list[dict[str, Any]]] | None:
+    """Per state, where the contact tables' point jumps from tread to flange (a conformal pair
+    whose criteria depend on the table step; backend.physics.assessment.sweep.state_contact_jumps).
+    Advisory: None when a state's tables cannot be built here (the decision stands)."""
+    from backend.physics.assessment.sweep import state_contact_jumps
+
+    try:
+        return {st: state_contact_jumps(scenario, st) for st in states}
+    except Exception:  # noqa: BLE001 - a warning must not fail the decision
+        log.warning("contact check of the sweep's states failed", exc_info=True)
+        return None
+
+
 @shared_task(bind=True, name="sweeps.decide", acks_late=True, max_retries=8)
 def decide(self: Any, job_id: str) -> dict[str, Any]:
     """The chord body: collect the cases, write criteria rows and decisions, finish the job."""
@@ -198,6 +211,10 @@ def _decide(task: Any, job_id: str) -> dict[str, Any]:
             result = collect(request, keyed)
             changed = decisions.write_decision(session, sweep, scenario_from_dict(scenario_doc), result)
             changed_ids = [d.id for d in changed]
+            if not (job.params or {}).get("evaluator") and sweep.result is not None:
+                jumps = _contact_jumps(scenario_from_dict(scenario_doc), request.states)
+                if jumps is not None:
+                    sweep.result = {**sweep.result, "contact_jumps": jumps}
             session.commit()
         except Exception as exc:
             if is_transient(exc):
