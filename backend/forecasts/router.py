@@ -41,7 +41,10 @@ router = APIRouter(tags=["forecasts"])
 
 class ForecastCreate(ScenarioRef):
     to_km: float = Field(90000.0, gt=0, le=1e6, description="horizon [km]")
-    step_km: float = Field(10000.0, gt=0, le=1e6, description="mileage step [km]")
+    step_km: float = Field(10000.0, gt=0, le=1e6, description="largest mileage step [km]")
+    depth_step_mm: float = Field(0.1, ge=0, le=10, description="step control: a mileage step ends when the largest "
+                                 "applied wear depth reaches this (SPEC §9, as railwear wear); 0: fixed steps of "
+                                 "step_km [mm]")
     report_km: list[float] | None = Field(None, max_length=20)
     law: str | None = Field(None, max_length=40)
     scale: float | None = Field(None, gt=0, le=1e6)

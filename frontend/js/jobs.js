@@ -130,11 +130,13 @@ function forecastSubmit(e) {
     const body = {
       scenario: scenarioFor(f.querySelector("#fc-template").value, f.querySelector("#fc-line").value, wheel?.latest?.measurement_id),
       to_km: Number(f.querySelector("#fc-to").value), report_km: numbers(f.querySelector("#fc-report").value, "report mileages"),
-      step_km: Number(f.querySelector("#fc-step").value), synthetic: f.querySelector("#fc-synthetic").checked,
+      step_km: Number(f.querySelector("#fc-step").value), depth_step_mm: Number(f.querySelector("#fc-depth").value),
+      synthetic: f.querySelector("#fc-synthetic").checked,
       km_per_day: Number(f.querySelector("#fc-kmday").value) || undefined,
     };
     if (wheelId) body.wheel_id = Number(wheelId);
     if (!(body.to_km > 0)) throw new Error("horizon: give the mileage to predict to, in km");
+    if (!(body.depth_step_mm >= 0)) throw new Error("wear depth per step: give 0 (fixed steps) or more, in mm");
     // the line's traffic ([wear] table): axle passages over each rail site; the car's km per day
     // (above) converts the mileage into days of traffic
     const trains = Number(f.querySelector("#fc-trains").value);

@@ -115,6 +115,8 @@ def test_upload_forecast_progress_wear_page(stack, tmp_path, artifact_dir):
             page.select_option("#fc-wheel", wheel_id)
             assert "ding2022-line" in page.text_content("#fc-line option:checked")
             assert page.is_checked("#fc-synthetic")
+            assert page.input_value("#fc-depth") == "0.1"
+            page.fill("#fc-depth", "0")  # the quick look: fixed 10 000 km steps
             page.click("#forecast-form button[type=submit]")
             page.wait_for_selector("body[data-submitted]")
             job = page.get_attribute("body", "data-submitted")

@@ -59,7 +59,8 @@ def test_wear_forecast_over_rest(service):
     assert fleet.status_code in (200, 201), fleet.text
     traffic = {"trains_per_day": 150.0, "axles_per_train": 24}  # the car's km per day drives the rails
     r = c.post("/api/v1/forecasts", json={"scenario": {"scenario": DING, "wear": {**DING_WEAR, **traffic}},
-                                          "to_km": 20000.0, "step_km": 10000.0, "fleet": f"ding-{service.name}",
+                                          "to_km": 20000.0, "step_km": 10000.0, "depth_step_mm": 0.0,
+                                          "fleet": f"ding-{service.name}",
                                           "km_per_day": 400.0})
     assert r.status_code == 202, r.text
     wait_job(c, r.json()["job_url"], timeout_s=240)

@@ -52,6 +52,7 @@ def test_beat_repredicts_new_measurements_and_signs_the_webhook(service, tmp_pat
     wheel_a = _upload(c, "a.whl", left, fleet, "901")
     # the fleet's forecast (template of the re-predictions): synthetic load cases, fast
     r = c.post("/api/v1/forecasts", json={"scenario": {"scenario": DING}, "to_km": 20000.0, "step_km": 20000.0,
+                                          "depth_step_mm": 0.0,
                                           "synthetic": True, "scale": 50.0, "fleet": fleet, "km_per_day": 2000.0,
                                           "planning_horizon_days": 3650.0})
     assert r.status_code == 202, r.text

@@ -125,6 +125,17 @@ def _case_function(setup: dict[str, Any], case_name: str) -> Any:
                                          irregularity=p.get("irregularity"))
 
 
+def _depth_step(params: dict[str, Any]) -> float | None:
+    """Step control of a forecast [m]: ``depth_step_mm`` (the API's default 0.1 mm; 0 = fixed
+    steps of ``step_km``). A forecast stored without it (before 2026-12-12, and the scheduled
+    re-predictions copied from one) keeps the fixed steps it was made with, so its stored steps
+    replay unchanged."""
+    if "depth_step_mm" in params:
+        mm = float(params["depth_step_mm"] or 0.0)
+        return mm * 1e-3 if mm > 0 else None
+    return None if params.get("fixed_steps", True) else 1e-4
+
+
 def _predict(session: Any, fc: WearForecast, setup: dict[str, Any]) -> Any:
     """Replay ``predict_wear`` over the stored steps; raises _NeedStep at the first missing one."""
     from backend.physics.wear import WheelLimits, predict_wear
@@ -145,7 +156,7 @@ def _predict(session: Any, fc: WearForecast, setup: dict[str, Any]) -> Any:
     to_km = float(p.get("to_km", 90000.0))
     return predict_wear(setup["state"], load_case_wear, mix, to_km=to_km,
                         report_km=p.get("report_km") or [to_km], step_km=float(p.get("step_km", 10000.0)),
-                        depth_step=None if p.get("fixed_steps", True) else 1e-4, limits=WheelLimits(),
+                        depth_step=_depth_step(p), limits=WheelLimits(),
                         nominal_radius=_wheel_radius(setup["scenario"])), counter["step"]
 
 
@@ -200,7 +211,8 @@ def _advance(task: Any, job_id: str) -> dict[str, Any]:
             pred, steps = _predict(session, fc, setup)
         except _NeedStep as need:
             p = setup["params"]
-            total = max(1, int(round(float(p.get("to_km", 90000.0)) / float(p.get("step_km", 10000.0)))))
+            # fixed steps: to_km / step_km; with depth control that is a lower bound, so the count grows
+            total = max(1, need.step + 1, int(round(float(p.get("to_km", 90000.0)) / float(p.get("step_km", 10000.0)))))
             if session.scalar(select(ForecastStepState.id).where(ForecastStepState.forecast_id == fc.id,
                                                                  ForecastStepState.step == need.step)) is None:
                 session.add(ForecastStepState(forecast_id=fc.id, step=need.step, n_load_cases=len(setup["mix"].load_cases),
