@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     from backend.physics.wear import predict_wear
     from backend.physics.wear.linemix import mix_from_line
     from backend.physics.wear.loadcase import ContactSeries, compute_load_case_wear
-    from backend.physics.wear.mileage import OperatingMix
+    from backend.physics.wear.mileage import OperatingMix, WearRangeError
     from backend.physics.wear.simulation import available_cpus, simulation_load_case_function
 
     workers = args.workers if args.workers > 0 else available_cpus()
@@ -103,6 +103,9 @@ def main(argv=None) -> int:
         t = time.perf_counter()
         try:
             p = predict_wear(state, f, full, to_km=args.to_km, step_km=args.step_km, depth_step=depth)
+        except WearRangeError as exc:  # e.g. fixed 5000 km steps: the R 100 m root runs away
+            print(f"prediction stopped after {time.perf_counter() - t:.1f} s: {exc}")
+            return 1
         finally:
             f.close()
         wall = time.perf_counter() - t
