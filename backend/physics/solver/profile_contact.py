@@ -149,10 +149,18 @@ def contact_jumps(points: np.ndarray, y: np.ndarray, climb_limit: float, min_jum
         ``y_mm`` (the node before the jump), ``from_mm``/``to_mm`` (lateral position on the
         wheel profile from the flange back), ``jump_mm``; largest jump first.
     """
-    out = []
-    for i in range(len(y) - 1):
-        if abs(y[i]) > climb_limit + 1e-12 or abs(y[i + 1]) > climb_limit + 1e-12:
-            continue
+    out: list[dict] = []
+    if len(y) < 2:
+        return out
+    valid = points[:, :, G.F_VALID] > 0.5
+    inside = np.abs(np.asarray(y)) <= climb_limit + 1e-12
+    # candidate intervals (a vectorised pre-check; the loop below decides): a slot valid at both
+    # nodes that moves and turns enough, or a change of which slots are valid
+    moves = (valid[:-1] & valid[1:]
+             & (np.abs(np.diff(points[:, :, G.F_LAT_WHEEL], axis=0)) > min_jump)
+             & (np.abs(np.diff(points[:, :, G.F_ANGLE], axis=0)) > min_angle))
+    candidates = np.flatnonzero((moves.any(axis=1) | (valid[:-1] != valid[1:]).any(axis=1)) & inside[:-1] & inside[1:])
+    for i in candidates:
         v0 = points[i, :, G.F_VALID] > 0.5
         v1 = points[i + 1, :, G.F_VALID] > 0.5
         pairs = [(k, k) for k in np.flatnonzero(v0 & v1)]  # a slot that carries on (or was reused)
