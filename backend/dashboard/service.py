@@ -195,18 +195,13 @@ def _rounded(values: Any, digits: int = 4) -> list[float | None]:
     return [None if not np.isfinite(v) else float(v) for v in arr]
 
 
-def _wear_model_status(result: Any) -> dict[str, Any]:
-    from backend.physics.wear.mileage import wear_model_status
-
-    return wear_model_status(result if isinstance(result, dict) else None)
-
-
 def forecast_progression(session: Session, forecast_id: int) -> dict[str, Any] | None:
     """A forecast with its predicted profiles (mm), wear depth along each profile against the
     starting profile, and the km/date to each limit; None when there is no such forecast."""
     import numpy as np
 
     from backend.fleet.service import get_wheel, wheel_read
+    from backend.physics.wear.mileage import wear_model_status
     from backend.profiles.models import unpack_coords
 
     models = _optional("backend.forecasts.models")
@@ -273,7 +268,7 @@ def forecast_progression(session: Session, forecast_id: int) -> dict[str, Any] |
         "wheel_id": fc.wheel_id, "wheel": wheel_label, "fleet_id": fc.fleet_id, "measurement_id": fc.measurement_id,
         "steps_done": fc.steps_done, "start_date": fc.start_date, "km_per_day": fc.km_per_day, "trigger": fc.trigger,
         "created_at": fc.created_at, "finished_at": fc.finished_at, "result": fc.result,
-        **_wear_model_status(fc.result), "wheels": sorted(by_wheel), "profiles": profiles, "bases": bases, "limits": limits,
+        **wear_model_status(fc.result), "wheels": sorted(by_wheel), "profiles": profiles, "bases": bases, "limits": limits,
         "line": _scenario_line(session, fc),
     }
 
@@ -343,6 +338,8 @@ def _scenario_wheel(session: Session, fc: Any) -> str | None:
 
 
 def list_forecasts(session: Session, *, wheel_id: int | None = None, limit: int = 100) -> list[dict[str, Any]]:
+    from backend.physics.wear.mileage import wear_model_status
+
     models = _optional("backend.forecasts.models")
     if models is None:
         return []
@@ -353,7 +350,7 @@ def list_forecasts(session: Session, *, wheel_id: int | None = None, limit: int 
     return [{"id": r.id, "job_id": r.job_id, "status": r.status, "wheel_id": r.wheel_id, "fleet_id": r.fleet_id,
              "trigger": r.trigger, "created_at": r.created_at, "finished_at": r.finished_at,
              "scenario": (r.params or {}).get("scenario") if isinstance(r.params, dict) else None,
-             "wear_model_version": _wear_model_status(r.result)["wear_model_version"]}
+             "wear_model_version": wear_model_status(r.result)["wear_model_version"]}
             for r in session.scalars(q)]
 
 

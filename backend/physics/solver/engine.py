@@ -35,7 +35,7 @@ class ContactSetup:
     table_data: np.ndarray = field(default_factory=lambda: np.zeros((1, 2 * L.NTF)))
     description: str = ""
     # contact points jumping across a wheel in the tables (profile_contact.contact_jumps): the
-    # distinct profile pairs, numbered from 1
+    # distinct profile pairs, numbered from 1; largest jump first
     jumps: tuple = ()
 
 

@@ -331,4 +331,4 @@ def profile_contact(
     cp[L.CP_RAIL_VELOCITY] = 1.0 if rail_velocity_in_creepage else 0.0
     desc = (f"profile tables: {len(tables)} wheels, K = {kk}, y in ±{assembly.y_max * 1e3:.0f} mm, "
             f"climb limit {assembly.climb_limit * 1e3:.0f} mm")
-    return ContactSetup(cp, header, data, desc, tuple(jumps)), index
+    return ContactSetup(cp, header, data, desc, tuple(sorted(jumps, key=lambda j: -j["jump_mm"]))), index

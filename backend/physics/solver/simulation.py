@@ -142,7 +142,7 @@ def contact_jumps_of(scenario: Scenario, *, cars: int = 1, wheel_profiles=None, 
         raise ScenarioError(str(exc)) from None
     n_wheelsets = build_train(params, int(cars)).ws.shape[0]
     setup, _ = _contact(scenario, n_wheelsets, wheel_profiles, rail_profiles, params)
-    return sorted(getattr(setup, "jumps", ()), key=lambda j: -j["jump_mm"])
+    return list(getattr(setup, "jumps", ()))
 
 
 def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_kind: str, spectrum: str | None,

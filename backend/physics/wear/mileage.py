@@ -236,8 +236,8 @@ class WearPrediction:
 def wear_model_status(result: Mapping | None) -> dict:
     """``wear_model_version`` of a stored prediction (``to_dict`` output; 1 when it carries
     none: stored before versions were recorded), whether it is the current model's, and the
-    history note of its version."""
-    if result is None:
+    history note of its version. All None without a stored result (not a mapping)."""
+    if not isinstance(result, Mapping):
         return {"wear_model_version": None, "wear_model_current": None, "wear_model_note": None}
     version = int(result.get("wear_model_version", 1))
     return {"wear_model_version": version, "wear_model_current": version == WEAR_MODEL_VERSION,
