@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     from backend.physics.wear import predict_wear
     from backend.physics.wear.linemix import mix_from_line
     from backend.physics.wear.loadcase import ContactSeries, compute_load_case_wear
-    from backend.physics.wear.mileage import OperatingMix, WearRangeError
+    from backend.physics.wear.mileage import LoadCaseError, OperatingMix, WearRangeError
     from backend.physics.wear.simulation import available_cpus, simulation_load_case_function
 
     workers = args.workers if args.workers > 0 else available_cpus()
@@ -103,7 +103,7 @@ def main(argv=None) -> int:
         t = time.perf_counter()
         try:
             p = predict_wear(state, f, full, to_km=args.to_km, step_km=args.step_km, depth_step=depth)
-        except WearRangeError as exc:  # e.g. fixed 5000 km steps: the R 100 m root runs away
+        except (WearRangeError, LoadCaseError) as exc:  # e.g. fixed 5000 km steps: the R 100 m root runs away
             print(f"prediction stopped after {time.perf_counter() - t:.1f} s: {exc}")
             return 1
         finally:
@@ -118,6 +118,10 @@ def main(argv=None) -> int:
               f"{wall / max(p.load_case_calls, 1):.1f} s per evaluation), outcomes {outcomes}")
         print(f"  axle 1 Sd left {sd[0] * 1e3:.2f} -> {sd[-1] * 1e3:.2f} mm, right {sd_r[0] * 1e3:.2f} -> "
               f"{sd_r[-1] * 1e3:.2f} mm; max balance error {max(p.balance_errors, default=0):.2e}")
+        for key in sorted(p.wheel_measures):
+            m = p.wheel_measures[key][-1]
+            print(f"  axle {key[0]} {key[1]:5s}: Sd {m['flange_thickness'] * 1e3:.2f} Sh {m['flange_height'] * 1e3:.2f} "
+                  f"qR {m['qr'] * 1e3:.2f} D {m['diameter'] * 1e3:.2f} mm")
     return 0
 
 

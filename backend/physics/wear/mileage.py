@@ -62,6 +62,11 @@ class WearRangeError(ValueError):
     """A predicted wheel left the range of the model (worn deeper than ``max_wheel_depth``)."""
 
 
+class LoadCaseError(ValueError):
+    """A load case could not be computed on the state the prediction had reached (its message
+    says at which mileage, and the driver's which load case and why)."""
+
+
 class OperatingMixError(ValueError):
     """An operating mix that is inconsistent (unknown load case, negative share...)."""
 
@@ -388,7 +393,13 @@ def predict_wear(
             pred.rail_worn_area.setdefault(rk, []).append(_worn_area(reference.rails[rk], prof))
 
     def rates_of(st):
-        rates = load_case_wear(st)
+        try:
+            rates = load_case_wear(st)
+        except (WearRangeError, OperatingMixError, LoadCaseError):
+            raise
+        except ValueError as exc:  # e.g. a worn pair the dynamics refuses (ScenarioError)
+            where = "the initial profiles" if km == 0 else f"the profiles predicted for {km:.0f} km"
+            raise LoadCaseError(f"wear prediction stopped at {km:.0f} km: a load case failed on {where}: {exc}") from exc
         pred.load_case_calls += 1
         missing = set(cases) - set(rates)
         if missing:

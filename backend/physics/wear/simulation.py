@@ -75,6 +75,17 @@ class SimulationChannelError(ValueError):
     """The simulation result lacks a channel the wear model needs."""
 
 
+class LoadCaseSimulationError(ValueError):
+    """A load case's simulation refused its input (e.g. a worn wheel/rail pair): names the case."""
+
+
+def _failed(case: LoadCase, exc: ValueError) -> LoadCaseSimulationError:
+    """The error with the load case it came from in front (the scenario's checks of a worn pair
+    do not know which case, speed and direction they were run for)."""
+    return LoadCaseSimulationError(f"load case {case.name!r} (site {case.site}, {case.speed_kmh:g} km/h, "
+                                   f"{case.direction}): {exc}")
+
+
 def _wheel_key(label: str) -> tuple[int, str]:
     try:
         car, axle, side = str(label).split("-")
@@ -234,7 +245,10 @@ def simulation_load_case_function(scenario, mix: OperatingMix, *, law: str = "pe
         out = {}
         if workers == 1:
             for case in mix.load_cases:
-                lc, res = _case_wear(*_args(state, case))
+                try:
+                    lc, res = _case_wear(*_args(state, case))
+                except ValueError as exc:
+                    raise _failed(case, exc) from exc
                 if on_run is not None:
                     on_run(case, res)
                 out[case.name] = lc
@@ -245,7 +259,10 @@ def simulation_load_case_function(scenario, mix: OperatingMix, *, law: str = "pe
             pool["finalizer"] = weakref.finalize(load_case_wear, ex.shutdown, wait=False, cancel_futures=True)
         futures = [(case, pool["executor"].submit(_case_wear_in_worker, _args(state, case))) for case in mix.load_cases]
         for case, fut in futures:
-            lc, info = fut.result()
+            try:
+                lc, info = fut.result()
+            except ValueError as exc:
+                raise _failed(case, exc) from exc
             if on_run is not None:
                 on_run(case, info)
             out[case.name] = lc
@@ -260,5 +277,6 @@ def simulation_load_case_function(scenario, mix: OperatingMix, *, law: str = "pe
     return load_case_wear
 
 
-__all__ = ["series_from_channels", "simulation_load_case_function", "SimulationChannelError", "LoadCase", "RunInfo",
+__all__ = ["series_from_channels", "simulation_load_case_function", "SimulationChannelError", "LoadCaseSimulationError",
+           "LoadCase", "RunInfo",
            "available_cpus"]

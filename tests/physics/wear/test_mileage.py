@@ -242,3 +242,36 @@ def test_stored_predictions_carry_the_wear_model_version():
     now = wear_model_status({"wear_model_version": WEAR_MODEL_VERSION})
     assert now["wear_model_current"] is True and now["wear_model_note"] == WEAR_MODEL_HISTORY[WEAR_MODEL_VERSION]
     assert wear_model_status(None)["wear_model_version"] is None
+
+
+def test_a_load_case_that_fails_midway_stops_with_the_mileage(s1002):
+    """A load case that cannot be computed on the state reached (the dynamics refuse a worn pair,
+    as a hollow-worn LMA whose centred wheelset touches on the flange root) stops the prediction
+    with an error that says at which mileage, and keeps the cause."""
+    from backend.physics.wear import curves
+    from backend.physics.wear.loadcase import LoadCaseWear
+    from backend.physics.wear.mileage import LoadCaseError
+    from backend.physics.wear.patch import node_widths
+
+    key = (1, "left")
+    lat0, _ = curves.as_arrays(s1002)
+    calls = {"n": 0}
+
+    def f(state):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise ValueError("profiles: right wheel: the centred wheelset touches at a contact angle of 0.54 rad")
+        lat, hei = curves.as_arrays(state.wheels[key])
+        depth = 1e-10 * np.exp(-0.5 * ((lat0 - 0.070) / 3e-3) ** 2)
+        area = float(np.sum(depth * node_widths(curves.arc_length(lat, hei))))
+        return {"c": LoadCaseWear(distance=1.0, wheel_depth_per_m={key: depth}, wheel_area_per_m={key: area})}
+
+    mix = OperatingMix([LoadCase("c", "S", 1000.0)], [Route("r", 1.0, {"c": 1.0})])
+    with pytest.raises(LoadCaseError, match=r"stopped at 2000 km: a load case failed on the profiles predicted for "
+                                            r"2000 km: profiles: right wheel") as info:
+        predict_wear(WearState({key: s1002}), f, mix, to_km=5000.0, report_km=(5000.0,), step_km=1000.0,
+                     depth_step=None)
+    assert isinstance(info.value.__cause__, ValueError)
+    calls["n"] = 2  # the first evaluation fails: the initial profiles
+    with pytest.raises(LoadCaseError, match=r"stopped at 0 km: a load case failed on the initial profiles"):
+        predict_wear(WearState({key: s1002}), f, mix, to_km=5000.0, step_km=1000.0, depth_step=None)

@@ -95,6 +95,26 @@ def test_simulation_driver_passes_state_profiles_and_maps_reverse(s1002, rail60)
     assert ra["right"] == pytest.approx(fa["left"], rel=1e-9, abs=0) and ra["left"] == pytest.approx(fa["right"], rel=1e-9, abs=0)
 
 
+
+def test_a_refused_load_case_names_itself(s1002, rail60):
+    """When the dynamics refuse a load case's input (here the scenario check of a worn pair), the
+    error names the load case, its site, speed and direction; the CLI prints it with the mileage
+    (mileage.LoadCaseError) and exits 2."""
+    from backend.physics.scenario import ScenarioError, scenario_from_dict
+    from backend.physics.wear.simulation import LoadCaseSimulationError
+
+    sc = scenario_from_dict({"line": {"name": "zhou2023-yard"}, "speed": {"constant_kmh": 10.0}})
+
+    def refusing(scenario, **kw):
+        raise ScenarioError("profiles: right wheel: the centred wheelset touches at a contact angle of 0.54 rad")
+
+    mix = OperatingMix([LoadCase("R65", "A", 100.0, 10.0, "reverse")], [Route("r", 1.0, {"R65": 1})])
+    state = WearState({(x, s): s1002 for x in (1, 2, 3, 4) for s in ("left", "right")},
+                      {("A", "left"): rail60, ("A", "right"): rail60})
+    f = simulation_load_case_function(sc, mix, simulate_fn=refusing, skip_start_m=0.0)
+    with pytest.raises(LoadCaseSimulationError, match=r"load case 'R65' \(site A, 10 km/h, reverse\): profiles: right"):
+        f(state)
+
 def test_mix_from_shipped_line():
     """The ding2022-line: one load case per curve (with transitions) + one straight case whose
     length is every straight metre; the trip is the whole line."""
