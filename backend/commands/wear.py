@@ -4,6 +4,7 @@
                   --out DIR [--json] [--step-km 10000] [--depth-step-mm 0.1] [--both-directions]
                   [--scale K] [--distribution energy|fastsim] [--patch hertz|kik_piotrowski] [--irregularity none|...]
                   [--trains-per-day N] [--vehicle-km-per-day KM] [--synthetic] [--workers N]
+                  [--integrator euler|heun] [--limit-set NAME|FILE.json]
 
 SCENARIO is a dynamics scenario (TOML/JSON, :mod:`backend.physics.scenario`) with an
 optional ``[wear]`` table (:mod:`backend.physics.wear.linemix`); without it the load cases
@@ -16,7 +17,9 @@ wheel profiles as MiniProf files ``DIR/<km>km/wheel_axle<N>_<side>.whl`` (and th
 ``flange_height_mm``, ``flange_thickness_mm``, ``qr_mm``, ``worn_area_mm2``,
 ``max_depth_mm``, ``diameter_mm``, ``flange_face_wear_mm``: the flange face's retreat at the new
 wheel's Sd point, which the datum-referenced Sd hides when the tread wears) and ``forecast`` per wheel with ``limit_reached_km`` per
-measure (null when beyond the horizon). Exit codes: 0 done, 2 invalid input.
+measure (null when beyond the horizon; the measures are Sd, Sh, qR and ``lim_air_gap_mm``, the
+LIM air gap of the wheel's axle, against ``--limit-set``; ``limits_mm`` lists the limits used).
+Exit codes: 0 done, 2 invalid input.
 """
 
 from __future__ import annotations
@@ -94,6 +97,7 @@ def _handler(args: argparse.Namespace) -> int:
         wheel = _profile(scenario.profiles.wheel, scenario, "wheel")
         rails = (_profile(scenario.profiles.rail_left, scenario, "rail"),
                  _profile(scenario.profiles.rail_right, scenario, "rail"))
+        limits = WheelLimits.from_limit_set(_limit_set(args.limit_set))
     except (ScenarioError, OperatingMixError, UnknownWearLaw, ValueError, OSError) as exc:
         print(f"railwear wear: {exc}", file=sys.stderr)
         return 2
@@ -120,7 +124,7 @@ def _handler(args: argparse.Namespace) -> int:
     try:
         pred = predict_wear(state, f, mix, to_km=args.to_km, report_km=report_km, step_km=args.step_km,
                             depth_step=None if args.depth_step_mm <= 0 else args.depth_step_mm * 1e-3,
-                            limits=WheelLimits(), nominal_radius=_wheel_radius(scenario),
+                            limits=limits, nominal_radius=_wheel_radius(scenario), nominal_gap=_nominal_gap(scenario),
                             integrator=args.integrator)
     except (ValueError, ArithmeticError) as exc:
         print(f"railwear wear: {exc}", file=sys.stderr)
@@ -172,10 +176,35 @@ def _handler(args: argparse.Namespace) -> int:
     return 0
 
 
-def _wheel_radius(scenario) -> float:
-    from backend.physics.vehicle import parameter_set, with_overrides
+def _limit_set(ref: str | None):
+    """The forecast's limit set: None = the default (EN 15313, 330-760 mm wheels, LIM gap 8-12 mm),
+    a built-in name, or a JSON file ``{"name": ..., "limits": {measure: {"min", "max"}}}`` [mm]."""
+    from backend.physics.profiles.limits import DEFAULT_LIMIT_SET, limit_set_from_dict
 
-    return float(with_overrides(parameter_set(scenario.vehicle.parameter_set), scenario.vehicle.overrides).wheel_radius)
+    if ref is None or ref == DEFAULT_LIMIT_SET.name:
+        return DEFAULT_LIMIT_SET
+    p = Path(ref)
+    if not p.is_file():
+        raise ValueError(f"--limit-set: {ref!r} is neither a built-in limit set ({DEFAULT_LIMIT_SET.name}) nor a file")
+    try:
+        return limit_set_from_dict(json.loads(p.read_text("utf-8")))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"--limit-set {p}: not JSON: {exc}") from None
+    except ValueError as exc:
+        raise ValueError(f"--limit-set {p}: {exc}") from None
+
+
+def _wheel_radius(scenario) -> float:
+    from backend.physics.vehicle import scenario_vehicle
+
+    return float(scenario_vehicle(scenario).wheel_radius)
+
+
+def _nominal_gap(scenario) -> float:
+    """LIM air gap with new wheels [m] of the scenario's vehicle (``LimParameters.nominal_gap``)."""
+    from backend.physics.vehicle import scenario_vehicle
+
+    return float(scenario_vehicle(scenario).lim.nominal_gap)
 
 
 def _mm(v):
@@ -210,6 +239,10 @@ def register(subparsers) -> None:
     p.add_argument("--depth-step-mm", type=float, default=0.1,
                    help="largest wear depth per step [mm] (default 0.1; 0 = fixed steps)")
     p.add_argument("--both-directions", action="store_true", help="also run every load case in reverse")
+    p.add_argument("--limit-set", default=None, metavar="NAME|FILE.json",
+                   help="limits of the forecast: a built-in limit set or a JSON file {name, limits: {measure: "
+                        "{min, max}}} in mm (default EN15313-330-760: Sd >= 27.5, Sh <= 36, qR >= 6.5, LIM air gap "
+                        ">= 8 mm)")
     p.add_argument("--integrator", choices=("euler", "heun"), default="euler",
                    help="mileage step: euler (wear rate at the step's start) or heun (mean of the rates at both "
                         "ends: removes step-to-step alternation, twice the simulations)")

@@ -18,14 +18,17 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend.fleet.models import Axle, Fleet, Vehicle, Wheel
+from backend.physics.vehicle.parameters import LimParameters
 from backend.profiles.models import ProfileAlarm, ProfileMeasurement
 
 log = logging.getLogger(__name__)
 
 #: Diameter of a new LIM-metro wheel [mm] (Zhou2023 Table 2: r0 = 0.365 m).
 NEW_DIAMETER_MM = 730.0
-#: LIM air gap with new wheels [mm]: an assumed design value inside the 8-12 mm band (SPEC §3).
-NOMINAL_AIR_GAP_MM = 11.0
+#: LIM air gap with new wheels [mm]: the vehicle model's (``LimParameters.nominal_gap``, an assumed
+#: design value inside the 8-12 mm band of SPEC §3), so the overview, the dynamics and the wear
+#: forecast agree.
+NOMINAL_AIR_GAP_MM = round(LimParameters().nominal_gap * 1000.0, 6)
 #: Measures shown per wheel (boundary names).
 WHEEL_MEASURES = ("flange_thickness_mm", "flange_height_mm", "qr_mm", "diameter_mm")
 

@@ -1,11 +1,11 @@
 // Wear progression of a forecast: the predicted wheel profiles per report mileage over the
-// starting profile, wear depth along the profile, worn area and Sd/Sh/qR against mileage with
-// the limits, km/date to each limit; per rail (site, side) the predicted rail profiles over the
+// starting profile, wear depth along the profile, worn area, Sd/Sh/qR and the axle's LIM air gap
+// against mileage with the limits, km/date to each limit; per rail (site, side) the predicted rail profiles over the
 // start, the wear depth along the rail profile, and W1/W2/W3 and the worn area against vehicle
 // km, axle passages or tonnage.
 import { api, axis, COLORS, el, emptyChart, fmt, fmtKm, layout, param, PLOT_CONFIG, ready, setState, showError, plot, plotlyReady } from "./common.js";
 
-const MEASURES = [["flange_thickness_mm", "Sd"], ["flange_height_mm", "Sh"], ["qr_mm", "qR"]];
+const MEASURES = [["flange_thickness_mm", "Sd"], ["flange_height_mm", "Sh"], ["qr_mm", "qR"], ["lim_air_gap_mm", "LIM air gap"]];
 const state = { fc: null, wheel: null, km: null, limits: null, zoom: false, rails: null, railX: "km", railZoom: false };
 const RAIL_X = { km: ["mileage_km", "vehicle km from the start [km]"], passages: ["axle_passages", "axle passages over the rail [-]"],
   tonnage: ["tonnage_t", "tonnage over the rail [t]"] };
@@ -82,13 +82,14 @@ function drawTrend() {
         line: { color: COLORS.limit, dash: "dash" }, xaxis: `x${ax}`, yaxis: `y${ax}`, meta: { measure: key, limit: true } });
     }
   });
-  const dom = (k) => [[0, 0.22], [0.28, 0.48], [0.54, 0.74], [0.8, 1]][k];
+  const dom = (k) => [[0, 0.16], [0.22, 0.37], [0.43, 0.58], [0.64, 0.79], [0.85, 1]][k];
   plot("wear-trend-chart", traces, layout({
     margin: { t: 20, r: 15, b: 50, l: 60 }, legend: { orientation: "h", y: -0.25 },
     xaxis: axis("km from the start", { domain: dom(0) }), yaxis: axis("worn area [mm²]", { rangemode: "tozero" }),
     xaxis2: axis("km from the start", { domain: dom(1), anchor: "y2" }), yaxis2: axis("Sd [mm]", { anchor: "x2" }),
     xaxis3: axis("km from the start", { domain: dom(2), anchor: "y3" }), yaxis3: axis("Sh [mm]", { anchor: "x3" }),
     xaxis4: axis("km from the start", { domain: dom(3), anchor: "y4" }), yaxis4: axis("qR [mm]", { anchor: "x4" }),
+    xaxis5: axis("km from the start", { domain: dom(4), anchor: "y5" }), yaxis5: axis("LIM air gap (axle) [mm]", { anchor: "x5" }),
   }), PLOT_CONFIG);
 }
 
@@ -215,7 +216,7 @@ function selectRailX(x) {
 function drawLimits() {
   const tbody = document.querySelector("#limit-table tbody");
   tbody.replaceChildren();
-  const names = { flange_thickness_mm: "Sd", flange_height_mm: "Sh", qr_mm: "qR", diameter_mm: "diameter" };
+  const names = { flange_thickness_mm: "Sd", flange_height_mm: "Sh", qr_mm: "qR", diameter_mm: "diameter", lim_air_gap_mm: "LIM air gap (axle)" };
   for (const l of state.fc.limits) {
     tbody.append(el("tr", { class: l.within_horizon ? "flag" : null, "data-wheel": l.wheel },
       el("td", {}, l.wheel), el("td", {}, names[l.measure] || l.measure), el("td", { class: "num" }, fmt(l.limit)),

@@ -131,8 +131,9 @@ def test_fleet_overview_table_chart_filter_sort_and_decisions(page, tmp_path, ar
     # the measured wheel with a forecast shows its km to the first limit and links to the wear page
     first = page.page.locator("#fleet-table tbody tr[data-label='demo-metro/7216/1/L']")
     assert first.locator("a.forecast-link").get_attribute("href") == "/static/wear.html?forecast=1"
-    # air gap from the measured diameter: 11 − (730 − 720.11)/2 = 6.05 mm (SPEC §3)
-    assert page.page.locator("#fleet-table tbody tr[data-label='demo-metro/7216/1/R'] td").nth(9).text_content() == "6.05"
+    # air gap from the measured diameter: 10 − (730 − 720.11)/2 = 5.05 mm (SPEC §3; the vehicle model's
+    # nominal 10 mm gap, as the dynamics and the wear forecast)
+    assert page.page.locator("#fleet-table tbody tr[data-label='demo-metro/7216/1/R'] td").nth(9).text_content() == "5.05"
     # search by car and axle
     page.page.fill("#fleet-search", "7216/1")
     page.page.wait_for_function("() => document.body.dataset.rows === '2'")

@@ -13,9 +13,13 @@ MP_FILES = ("left-wheel-v1-pre-dry.whl", "right-wheel-v1-pre-dry.whl")
 
 
 def test_air_gap_follows_the_radius_loss():
-    """SPEC §3: gap = nominal gap − (new radius − current radius)."""
-    assert air_gap_mm(730.0) == pytest.approx(11.0)
-    assert air_gap_mm(720.1064) == pytest.approx(11.0 - (730.0 - 720.1064) / 2, abs=1e-3)
+    """SPEC §3: gap = nominal gap − (new radius − current radius); the nominal gap is the vehicle
+    model's (10 mm), the one the dynamics and the wear forecast use."""
+    from backend.physics.vehicle import LimParameters
+
+    assert LimParameters().nominal_gap == 0.010
+    assert air_gap_mm(730.0) == pytest.approx(10.0)
+    assert air_gap_mm(720.1064) == pytest.approx(10.0 - (730.0 - 720.1064) / 2, abs=1e-3)
     assert air_gap_mm(726.0, nominal_gap_mm=12.0, new_diameter_mm=730.0) == pytest.approx(10.0)
     assert air_gap_mm(None) is None
 
@@ -69,7 +73,7 @@ def test_fleet_overview_latest_measures_alarms_air_gap(api):
     assert left["alarm_level"] == "breach"
     assert right["air_gap_mm"] == pytest.approx(air_gap_mm(right["latest"]["diameter_mm"]), abs=1e-3)
     other = api.get("/api/v1/dashboard/fleet", params={"fleet": fleet, "nominal_gap_mm": 12}).json()
-    assert other["items"][1]["air_gap_mm"] == pytest.approx(right["air_gap_mm"] + 1.0, abs=1e-3)
+    assert other["items"][1]["air_gap_mm"] == pytest.approx(right["air_gap_mm"] + 2.0, abs=1e-3)  # 12 mm against 10
     assert api.get("/api/v1/dashboard/fleet", params={"nominal_gap_mm": -1}).status_code == 422
 
 

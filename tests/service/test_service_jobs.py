@@ -90,3 +90,35 @@ def test_wear_forecast_over_rest(service):
     text = c.get(f"{r.json()['result_url']}/rails", headers={"Accept": "text/csv"}).text
     assert text.splitlines()[0] == "rail,site,side,mileage_km,axle_passages,tonnage_t,w1_mm,w2_mm,w3_mm,worn_area_mm2"
     assert len(text.splitlines()) == len(rails) + 1
+
+
+def test_wear_forecast_uses_the_fleets_limit_set_and_forecasts_the_lim_gap(service):
+    """A forecast for a fleet is judged against the fleet's limit set (the one its measured
+    profiles are checked against), and includes the LIM air gap of each wheel's axle (SPEC §3):
+    here Sd >= 26 mm and a gap minimum of 9.99 mm that the synthetic wear reaches within
+    20 000 km; the set has no qR limit, so no qR row."""
+    import uuid
+
+    c = service.client
+    tag = uuid.uuid4().hex[:8]
+    r = c.post("/api/v1/limit-sets", json={"name": f"gap-{tag}", "limits": {
+        "flange_thickness_mm": {"min_mm": 26.0, "max_mm": 34.0}, "flange_height_mm": {"max_mm": 36.0},
+        "lim_air_gap_mm": {"min_mm": 9.99, "max_mm": 12.0}}})
+    assert r.status_code == 201, r.text
+    fleet = f"gap-{tag}"
+    assert c.post("/api/v1/fleets", json={"name": fleet, "limit_set": f"gap-{tag}"}).status_code == 201
+    r = c.post("/api/v1/forecasts", json={"scenario": {"scenario": DING}, "to_km": 20000.0, "step_km": 10000.0,
+                                          "depth_step_mm": 0.0, "synthetic": True, "fleet": fleet, "km_per_day": 400.0})
+    assert r.status_code == 202, r.text
+    wait_job(c, r.json()["job_url"], timeout_s=180)
+    fc = c.get(r.json()["result_url"]).json()
+    assert fc["status"] == "done", fc.get("error")
+    rows = {(w["wheel"], w["measure"]): w for w in fc["wheels"]}
+    assert {m for _, m in rows} == {"flange_thickness_mm", "flange_height_mm", "lim_air_gap_mm"}
+    assert rows[("axle1_left", "flange_thickness_mm")]["limit"] == 26.0
+    gap = rows[("axle1_left", "lim_air_gap_mm")]
+    assert gap["limit"] == 9.99 and gap["km_to_limit"] is not None and 0 < gap["km_to_limit"] <= 20000.0
+    assert gap["date_to_limit"] is not None
+    assert fc["result"]["limits_mm"] == {"flange_thickness_mm": 26.0, "flange_height_mm": 36.0, "lim_air_gap_mm": 9.99}
+    prof = next(p for p in fc["predicted_profiles"] if p["wheel"] == "axle1_left")
+    assert 9.0 < prof["measures"]["lim_air_gap_mm"] < 9.99

@@ -93,7 +93,20 @@ def _setup(session: Any, fc: WearForecast) -> dict[str, Any]:
     rails = (prof(scenario.profiles.rail_left, "rail"), prof(scenario.profiles.rail_right, "rail"))
     state = WearState({(a, s): wheel for a in range(1, N_AXLES + 1) for s in ("left", "right")},
                       {(c.site, s): r for c in mix.load_cases for s, r in zip(("left", "right"), rails, strict=True)})
-    return {"scenario": scenario, "mix": mix, "state": state, "cfg": cfg, "params": dict(fc.params or {})}
+    return {"scenario": scenario, "mix": mix, "state": state, "cfg": cfg, "params": dict(fc.params or {}),
+            "limits": _limits(session, fc)}
+
+
+def _limits(session: Any, fc: WearForecast) -> Any:
+    """The forecast's limits: its fleet's limit set (the one its measurements are checked against),
+    else the default (EN 15313, 330-760 mm wheels, LIM air gap 8-12 mm)."""
+    from backend.fleet.models import Fleet
+    from backend.fleet.service import fleet_limit_set
+    from backend.physics.profiles.limits import DEFAULT_LIMIT_SET
+    from backend.physics.wear.mileage import WheelLimits
+
+    fleet = session.get(Fleet, fc.fleet_id) if fc.fleet_id is not None else None
+    return WheelLimits.from_limit_set(fleet_limit_set(fleet) if fleet is not None else DEFAULT_LIMIT_SET)
 
 
 def _traffic(cfg: dict[str, Any], params: dict[str, Any], km_per_day: float | None) -> dict[str, Any]:
@@ -138,7 +151,7 @@ def _depth_step(params: dict[str, Any]) -> float | None:
 
 def _predict(session: Any, fc: WearForecast, setup: dict[str, Any]) -> Any:
     """Replay ``predict_wear`` over the stored steps; raises _NeedStep at the first missing one."""
-    from backend.physics.wear import WheelLimits, predict_wear
+    from backend.physics.wear import predict_wear
 
     mix, p = setup["mix"], setup["params"]
     n_cases = len(mix.load_cases)
@@ -156,14 +169,15 @@ def _predict(session: Any, fc: WearForecast, setup: dict[str, Any]) -> Any:
     to_km = float(p.get("to_km", 90000.0))
     return predict_wear(setup["state"], load_case_wear, mix, to_km=to_km,
                         report_km=p.get("report_km") or [to_km], step_km=float(p.get("step_km", 10000.0)),
-                        depth_step=_depth_step(p), limits=WheelLimits(),
-                        nominal_radius=_wheel_radius(setup["scenario"])), counter["step"]
+                        depth_step=_depth_step(p), limits=setup["limits"],
+                        nominal_radius=_wheel_radius(setup["scenario"]),
+                        nominal_gap=float(_vehicle(setup["scenario"]).lim.nominal_gap)), counter["step"]
 
 
 def _vehicle(scenario: Any) -> Any:
-    from backend.physics.vehicle import parameter_set, with_overrides
+    from backend.physics.vehicle import scenario_vehicle
 
-    return with_overrides(parameter_set(scenario.vehicle.parameter_set), scenario.vehicle.overrides)
+    return scenario_vehicle(scenario)
 
 
 def _wheel_radius(scenario: Any) -> float:
@@ -311,15 +325,13 @@ def _write_results(session: Any, fc: WearForecast, pred: Any, setup: dict[str, A
     """Wheel rows (km and date to each limit), predicted profiles and the rails' rows
     (backend/forecasts/rails.py); returns the ids of wheel rows that entered the planning horizon
     (for the webhook)."""
-    from backend.physics.wear.mileage import WheelLimits, wheel_name
+    from backend.physics.wear.mileage import wheel_name
     from backend.profiles.models import pack_coords
 
     if session.scalar(select(WheelForecast.id).where(WheelForecast.forecast_id == fc.id).limit(1)) is not None:
         return []
     p = setup["params"]
-    limits = WheelLimits()
-    limit_of = {"flange_thickness_mm": limits.flange_thickness_min * 1e3, "flange_height_mm": limits.flange_height_max * 1e3,
-                "qr_mm": limits.qr_min * 1e3, "diameter_mm": None if limits.diameter_min is None else limits.diameter_min * 1e3}
+    limit_of = setup["limits"].forecast_mm()
     start = fc.start_date or date.today()
     horizon_days = float(p.get("planning_horizon_days", 90.0))
     per_day = fc.km_per_day

@@ -28,6 +28,11 @@ def parameter_set(name: str) -> VehicleParameters:
     raise VehicleParameterError(f"vehicle.parameter_set: unknown {name!r}; accepted: {list(PARAMETER_SETS)}")
 
 
+def scenario_vehicle(scenario) -> VehicleParameters:
+    """The vehicle parameters of a scenario: its parameter set with its ``vehicle.overrides``."""
+    return with_overrides(parameter_set(scenario.vehicle.parameter_set), scenario.vehicle.overrides)
+
+
 __all__ = [
     "CouplerParameters",
     "LimParameters",
@@ -37,5 +42,6 @@ __all__ = [
     "VehicleParameterError",
     "VehicleParameters",
     "parameter_set",
+    "scenario_vehicle",
     "with_overrides",
 ]

@@ -182,13 +182,41 @@ class WearState:
 
 @dataclass
 class WheelLimits:
-    """Wheel measure limits [m] (EN 15313 in-service, 330 <= D < 760 mm; SPEC §3)."""
+    """Limits of the reprofiling forecast [m] (EN 15313 in-service, 330 <= D < 760 mm, and the
+    LIM air gap band of 8-12 mm; SPEC §3). ``None``: the measure is not forecast.
 
-    flange_thickness_min: float = 0.0275
-    flange_thickness_max: float = 0.033
-    flange_height_max: float = 0.036
-    qr_min: float = 0.0065
+    ``flange_thickness_max`` is kept (a limit set's Sd maximum) but not forecast: the datum-
+    referenced Sd grows with tread wear, and EN 15313's 33 mm sits 0.1 mm above the new LMA's
+    32.9 mm, so it would mark any LMA wheel after a few thousand km; an operator's own table
+    (a fleet's limit set) has to say what its Sd maximum means."""
+
+    flange_thickness_min: float | None = 0.0275
+    flange_thickness_max: float | None = 0.033
+    flange_height_max: float | None = 0.036
+    qr_min: float | None = 0.0065
     diameter_min: float | None = None
+    lim_air_gap_min: float | None = 0.008
+
+    @classmethod
+    def from_limit_set(cls, limit_set) -> WheelLimits:
+        """The forecast's limits from a profile limit set (``backend.physics.profiles.limits.
+        LimitSet``, values in mm): Sd minimum (and maximum), Sh maximum, qR minimum, diameter
+        minimum and LIM air gap minimum, each None where the set has none."""
+        def bound(measure, which):
+            lim = limit_set.limits.get(measure)
+            v = None if lim is None else getattr(lim, which)
+            return None if v is None else float(v) / 1000.0
+
+        return cls(flange_thickness_min=bound("flange_thickness_mm", "minimum"),
+                   flange_thickness_max=bound("flange_thickness_mm", "maximum"),
+                   flange_height_max=bound("flange_height_mm", "maximum"), qr_min=bound("qr_mm", "minimum"),
+                   diameter_min=bound("diameter_mm", "minimum"), lim_air_gap_min=bound("lim_air_gap_mm", "minimum"))
+
+    def forecast_mm(self) -> dict:
+        """The limit of each forecast measure [mm]: the bound a wearing wheel crosses."""
+        out = {"flange_thickness_mm": self.flange_thickness_min, "flange_height_mm": self.flange_height_max,
+               "qr_mm": self.qr_min, "diameter_mm": self.diameter_min, "lim_air_gap_mm": self.lim_air_gap_min}
+        return {k: v * 1000.0 for k, v in out.items() if v is not None}
 
 
 @dataclass
@@ -209,6 +237,7 @@ class WearPrediction:
     balance_errors: list = field(default_factory=list)
     steps_km: list = field(default_factory=list)
     load_case_calls: int = 0
+    limits: WheelLimits | None = None  # of the forecast
 
     def measure_series(self, key, name: str) -> np.ndarray:
         return np.array([m[name] for m in self.wheel_measures[key]])
@@ -229,13 +258,15 @@ class WearPrediction:
                     "flange_face_wear_mm": _mm(m.get("flange_face_wear")),
                     "worn_area_mm2": self.wheel_worn_area[key][i] * 1e6,
                     "max_depth_mm": self.wheel_max_depth[key][i] * 1e3,
+                    "lim_air_gap_mm": _mm(self.lim_gap[key[0]][i]) if key[0] in self.lim_gap else None,
                 }
             reports.append({"mileage_km": km, "wheels": wheels})
         forecast = {
             wheel_name(k): {"limit_reached_km": dict(v)} for k, v in self.forecast.items()
         }
         return {"reports": reports, "forecast": forecast, "max_balance_error": max(self.balance_errors, default=0.0),
-                "wear_model_version": WEAR_MODEL_VERSION}
+                "wear_model_version": WEAR_MODEL_VERSION,
+                "limits_mm": (self.limits or WheelLimits()).forecast_mm()}
 
 
 def wear_model_status(result: Mapping | None) -> dict:
@@ -447,6 +478,7 @@ def predict_wear(
             pred.report_depth[rk_] = {
                 key: _normal_wear(reference.wheels[key], prof) for key, prof in state.wheels.items()
             }
+    pred.limits = limits
     pred.forecast = forecast_limits(pred, limits)
     return pred
 
@@ -540,15 +572,24 @@ def _crossing_km(km: np.ndarray, values: np.ndarray, limit: float, falling: bool
 
 
 def forecast_limits(pred: WearPrediction, limits: WheelLimits) -> dict:
-    """Km at which each wheel measure first reaches its limit (None beyond the horizon)."""
+    """Km at which each wheel measure first reaches its limit (None beyond the horizon): Sd
+    falling to its minimum, Sh rising to its maximum, qR falling to its minimum, the diameter
+    falling to its minimum, and the LIM air gap of the wheel's axle (mean of its two wheels,
+    SPEC §3) falling to its minimum. A measure whose limit is None is not forecast."""
     km = np.asarray(pred.km, dtype=float)
     out = {}
     for key in pred.wheel_measures:
         f = {}
-        f["flange_thickness_mm"] = _crossing_km(km, pred.measure_series(key, "flange_thickness"), limits.flange_thickness_min, True)
-        f["flange_height_mm"] = _crossing_km(km, pred.measure_series(key, "flange_height"), limits.flange_height_max, False)
-        f["qr_mm"] = _crossing_km(km, pred.measure_series(key, "qr"), limits.qr_min, True)
+        if limits.flange_thickness_min is not None:
+            f["flange_thickness_mm"] = _crossing_km(km, pred.measure_series(key, "flange_thickness"),
+                                                    limits.flange_thickness_min, True)
+        if limits.flange_height_max is not None:
+            f["flange_height_mm"] = _crossing_km(km, pred.measure_series(key, "flange_height"), limits.flange_height_max, False)
+        if limits.qr_min is not None:
+            f["qr_mm"] = _crossing_km(km, pred.measure_series(key, "qr"), limits.qr_min, True)
         if limits.diameter_min is not None:
             f["diameter_mm"] = _crossing_km(km, pred.measure_series(key, "diameter"), limits.diameter_min, True)
+        if limits.lim_air_gap_min is not None and key[0] in pred.lim_gap:
+            f["lim_air_gap_mm"] = _crossing_km(km, np.asarray(pred.lim_gap[key[0]], dtype=float), limits.lim_air_gap_min, True)
         out[key] = f
     return out

@@ -275,3 +275,38 @@ def test_a_load_case_that_fails_midway_stops_with_the_mileage(s1002):
     calls["n"] = 2  # the first evaluation fails: the initial profiles
     with pytest.raises(LoadCaseError, match=r"stopped at 0 km: a load case failed on the initial profiles"):
         predict_wear(WearState({key: s1002}), f, mix, to_km=5000.0, step_km=1000.0, depth_step=None)
+
+
+def test_forecast_includes_the_lim_air_gap_and_follows_a_limit_set(s1002, rail60):
+    """SPEC §3: the LIM air gap = nominal − (r_new − r_now) must stay in the operator's band
+    (default 8-12 mm): the forecast gives the km at which each wheel's axle gap falls to the
+    minimum, interpolated between records like the profile measures. The limits come from a
+    profile limit set (EN 15313 by default; a fleet's own set: here Sd >= 26 mm, no qR limit, a
+    gap minimum just under the nominal 10 mm so it is reached within 30 000 km)."""
+    from backend.physics.profiles.limits import DEFAULT_LIMIT_SET, limit_set_from_dict
+
+    default = WheelLimits.from_limit_set(DEFAULT_LIMIT_SET)
+    assert default == WheelLimits()
+    assert default.forecast_mm() == pytest.approx({"flange_thickness_mm": 27.5, "flange_height_mm": 36.0, "qr_mm": 6.5,
+                                                   "lim_air_gap_mm": 8.0}, abs=1e-9)
+    own = WheelLimits.from_limit_set(limit_set_from_dict({"name": "op", "limits": {
+        "flange_thickness_mm": {"min": 26.0}, "flange_height_mm": {"max": 36.0}, "lim_air_gap_mm": {"min": 9.95}}}))
+    assert own.qr_min is None and own.flange_thickness_min == pytest.approx(0.026, abs=1e-12)
+    p = _predict(s1002, rail60, _mix(1.0), to_km=30000.0, report_km=(30000.0,), limits=own)
+    gap = np.asarray(p.lim_gap[1])
+    assert gap[0] == pytest.approx(0.010, abs=1e-9) and gap[-1] < 0.00995
+    for side in ("left", "right"):
+        got = p.forecast[(1, side)]
+        assert set(got) == {"flange_thickness_mm", "flange_height_mm", "lim_air_gap_mm"}  # no qR limit: not forecast
+        km = got["lim_air_gap_mm"]
+        j = int(np.nonzero(gap <= 0.00995)[0][0])
+        assert p.km[j - 1] <= km <= p.km[j]
+        # linear between the two records
+        t = (gap[j - 1] - 0.00995) / (gap[j - 1] - gap[j])
+        assert km == pytest.approx(p.km[j - 1] + t * (p.km[j] - p.km[j - 1]), rel=1e-12)
+    out = p.to_dict()
+    assert out["limits_mm"] == pytest.approx({"flange_thickness_mm": 26.0, "flange_height_mm": 36.0,
+                                              "lim_air_gap_mm": 9.95}, abs=1e-9)
+    assert out["reports"][-1]["wheels"]["axle1_left"]["lim_air_gap_mm"] == pytest.approx(gap[-1] * 1e3, abs=1e-9)
+    assert out["forecast"]["axle1_left"]["limit_reached_km"]["lim_air_gap_mm"] == pytest.approx(
+        p.forecast[(1, "left")]["lim_air_gap_mm"], abs=0)

@@ -171,11 +171,57 @@ def test_cli_wear_synthetic_writes_miniprof_and_json(tmp_path, capsys):
         assert isinstance(w[key], float)
     assert set(out["forecast"]["axle1_left"]["limit_reached_km"]) >= {"flange_thickness_mm", "flange_height_mm", "qr_mm"}
     assert out["forecast"]["axle1_left"]["limit_reached_km"]["flange_thickness_mm"] is None
+    # the LIM air gap of the axle: in every report and forecast against the default 8 mm
+    assert isinstance(w["lim_air_gap_mm"], float) and w["lim_air_gap_mm"] < 10.0
+    assert out["limits_mm"]["lim_air_gap_mm"] == 8.0 and out["limits_mm"]["flange_thickness_mm"] == 27.5
+    assert "lim_air_gap_mm" in out["forecast"]["axle1_left"]["limit_reached_km"]
     whl = tmp_path / "20000km" / "wheel_axle1_left.whl"
     assert whl.is_file()
     rc = main(["profile", "info", str(whl), "--json"])
     info = json.loads(capsys.readouterr().out)[0]
     assert rc == 0 and info["flange_thickness_mm"] == pytest.approx(w["flange_thickness_mm"], abs=1e-3)
+
+
+def test_cli_wear_limit_set(tmp_path, capsys):
+    """``--limit-set FILE.json``: the forecast against an operator's own limits (here a LIM air gap
+    minimum of 9.99 mm, reached within 20 000 km of synthetic wear; no qR limit, so none is
+    forecast); a missing or malformed set exits 2 and says why."""
+    from pathlib import Path
+
+    scenario = Path(__file__).resolve().parents[3] / "examples" / "ding2022-line.toml"
+    ls = tmp_path / "op.json"
+    ls.write_text(json.dumps({"name": "op", "limits": {"flange_thickness_mm": {"min": 26.0},
+                                                        "lim_air_gap_mm": {"min": 9.99, "max": 12.0}}}))
+    base = ["wear", str(scenario), "--to-km", "20000", "--report-km", "20000", "--out", str(tmp_path / "o"), "--json",
+            "--synthetic", "--depth-step-mm", "0", "--step-km", "10000"]
+    assert main([*base, "--limit-set", str(ls)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["limits_mm"] == {"flange_thickness_mm": 26.0, "lim_air_gap_mm": 9.99}
+    got = out["forecast"]["axle1_left"]["limit_reached_km"]
+    assert set(got) == {"flange_thickness_mm", "lim_air_gap_mm"}
+    assert got["lim_air_gap_mm"] is not None and 0 < got["lim_air_gap_mm"] <= 20000.0
+    assert main([*base, "--limit-set", str(tmp_path / "none.json")]) == 2
+    assert "neither a built-in limit set" in capsys.readouterr().err
+    ls.write_text('{"name": "op", "limits": {"flange_thickness_mm": {"min": 30, "max": 20}}}')
+    assert main([*base, "--limit-set", str(ls)]) == 2
+    assert f"--limit-set {ls}" in capsys.readouterr().err
+
+
+def test_cli_wear_lim_gap_starts_at_the_vehicles_nominal_gap(tmp_path, capsys):
+    """The forecast's LIM air gap starts from the scenario's vehicle (``vehicle.overrides.lim.
+    nominal_gap``, 10 mm in the shipped sets) and falls by the wheel radius loss (SPEC §3)."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[3] / "examples" / "ding2022-line.toml").read_text()
+    sc = tmp_path / "gap12.toml"
+    sc.write_text(text.replace('parameter_set = "Ding2022"', 'parameter_set = "Ding2022"\noverrides = { lim = { nominal_gap = 0.012 } }'))
+    assert main(["wear", str(sc), "--to-km", "10000", "--report-km", "10000", "--out", str(tmp_path / "o"), "--json",
+                 "--synthetic", "--depth-step-mm", "0", "--step-km", "10000"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["lim_air_gap_mm"]["1"][0] == pytest.approx(12.0, abs=1e-9)
+    w = out["reports"][-1]["wheels"]
+    loss = (730.0 - 0.5 * (w["axle1_left"]["diameter_mm"] + w["axle1_right"]["diameter_mm"])) / 2.0
+    assert w["axle1_left"]["lim_air_gap_mm"] == pytest.approx(12.0 - loss, abs=1e-6) and loss > 0
 
 
 def test_cli_wear_bad_input(tmp_path, capsys):
