@@ -82,6 +82,10 @@ class SpeedDecision(Base):
     posted_exceeds_safe: Mapped[bool] = mapped_column(Boolean, default=False)
     governing_criterion: Mapped[str | None] = mapped_column(String(60))
     location: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    # tread-to-flange jumps in the state's contact tables (the sweep's ``contact_jumps``): > 0 means a
+    # conformal pair outside the single-point Hertz contact, whose criteria depend on the table step;
+    # None: not checked (decided before it was recorded, or the check could not run)
+    contact_jumps: Mapped[int | None] = mapped_column(Integer, nullable=True)
     current: Mapped[bool] = mapped_column(Boolean, default=True, index=True)
     changed: Mapped[bool] = mapped_column(Boolean, default=False)
     created_at: Mapped[datetime] = mapped_column(

@@ -82,8 +82,13 @@ def line_sections(scenario: Any) -> tuple[str, list[Any]]:
     return line.name, secs
 
 
-def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any) -> list[SpeedDecision]:
+def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any,
+                   contact_jumps: dict[str, list[dict[str, Any]]] | None = None) -> list[SpeedDecision]:
     """Criteria rows and one decision per (section, state); returns the decisions that changed.
+
+    ``contact_jumps``: per state the tread-to-flange jumps of its contact tables
+    (``backend.physics.assessment.sweep.state_contact_jumps``), stored in the sweep's result and
+    counted on each of the state's decisions; None: not checked (the rows' count stays null).
 
     Runs in the caller's transaction; the unique constraints make a second call fail, so the
     caller checks ``sweep.status`` first (a re-delivered chord task finds ``decided``).
@@ -136,6 +141,8 @@ def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any) -
                 posted_exceeds_safe=bool(posted is not None and (safe is None or posted > safe + 1e-9)),
                 governing_criterion=d.get("governing_criterion"),
                 location=_clean(d.get("location") or {}),
+                contact_jumps=None if contact_jumps is None or state not in contact_jumps
+                else len(contact_jumps[state]),
                 current=True,
                 changed=is_change and previous is not None,
             )
@@ -145,7 +152,7 @@ def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any) -
     sweep.line_name = line_name
     sweep.status = "decided"
     sweep.decided_at = utcnow()
-    sweep.result = _clean(doc)
+    sweep.result = _clean(doc if contact_jumps is None else {**doc, "contact_jumps": contact_jumps})
     session.flush()
     return changed
 

@@ -37,6 +37,7 @@ def test_sweep_over_rest_fans_out_and_decides(service):
     mine = [d for d in decisions if d["sweep_id"] == sweep["id"]]
     assert [d["section_position"] for d in mine] == [0, 1]
     for d in mine:
+        assert d["contact_jumps"] == 0  # checked, none: the decision is inside the Hertz point contact
         assert d["posted_speed_kmh"] == 25.0
         assert d["posted_exceeds_safe"] == (d["safe_speed_kmh"] is None or 25.0 > d["safe_speed_kmh"])
     # a run's summary, a channel decimated with min/max kept, CSV

@@ -209,12 +209,10 @@ def _decide(task: Any, job_id: str) -> dict[str, Any]:
                 if key is not None:
                     keyed[(c.state, c.speed, c.seed)] = runs[key]
             result = collect(request, keyed)
-            changed = decisions.write_decision(session, sweep, scenario_from_dict(scenario_doc), result)
+            scenario = scenario_from_dict(scenario_doc)
+            jumps = None if (job.params or {}).get("evaluator") else _contact_jumps(scenario, request.states)
+            changed = decisions.write_decision(session, sweep, scenario, result, contact_jumps=jumps)
             changed_ids = [d.id for d in changed]
-            if not (job.params or {}).get("evaluator") and sweep.result is not None:
-                jumps = _contact_jumps(scenario_from_dict(scenario_doc), request.states)
-                if jumps is not None:
-                    sweep.result = {**sweep.result, "contact_jumps": jumps}
             session.commit()
         except Exception as exc:
             if is_transient(exc):
