@@ -69,6 +69,13 @@ CHANNEL_MAP = {
 OPTIONAL = ("penetration",)  # older recordings: Hertz spread only
 AXLES_PER_CAR = 4
 OPPOSITE = {"left": "right", "right": "left"}
+#: Cap of the load cases' default time step [s]. The dynamics' own default caps it at 0.2 ms
+#: (``solver.simulation.DEFAULT_MAX_STEP``, for peak criteria such as Q/P); the wear a load case
+#: integrates over its run converges at 0.9 × the stability bound (≈ 0.35 ms for the LIM metro
+#: car): the 8 load cases of the ding2022 line differ from 0.2 ms by ≤ 0.06 % in worn area and
+#: ≤ 1.3 % in peak depth, at ~1.5x less time (docs/studies/ding2022.md). A scenario's
+#: ``solver.time_step_s`` still wins.
+WEAR_MAX_TIME_STEP = 4.0e-4
 
 
 class SimulationChannelError(ValueError):
@@ -167,7 +174,8 @@ def _case_wear(scenario, case, wheels_of, site_rails, n_axles, cars, irregularit
     if "left" in site_rails and "right" in site_rails:
         rails = (site_rails["right"], site_rails["left"]) if reverse else (site_rails["left"], site_rails["right"])
     kw = {"speed_kmh": case.speed_kmh or None, "cars": cars, "wheel_profiles": wheel_profiles,
-          "rail_profiles": rails, "mirror": (not sc.line.mirror) if reverse else None}
+          "rail_profiles": rails, "mirror": (not sc.line.mirror) if reverse else None,
+          "max_time_step_s": WEAR_MAX_TIME_STEP}
     if irregularity is not None:
         kw["irregularity"] = irregularity
     res = simulate_fn(sc, **{k: v for k, v in kw.items() if v is not None})

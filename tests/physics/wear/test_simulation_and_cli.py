@@ -298,3 +298,33 @@ def test_parallel_load_cases_equal_serial(s1002, rail60):
             np.testing.assert_array_equal(out[name].rail_depth_per_passage[side], depth)
     with pytest.raises(ValueError, match="serial"):
         simulation_load_case_function(sc, mix, workers=2, simulate_fn=lambda *a, **k: None)
+
+
+def test_load_cases_run_at_the_stability_bounded_step_and_their_wear_converges():
+    """The wear loop's load cases use 0.9 × the stability bound (WEAR_MAX_TIME_STEP caps it)
+    instead of the dynamics' 0.2 ms default, which is set for peak criteria: the wear a load
+    case integrates is the same within 1 % (worn area; peak depth 3 %) as at 0.2 ms. Ding2022
+    main line, the R 300 m curve's entry at its posted 65 km/h, TB/T 3352 irregularity, LMA on
+    60E1 (docs/studies/ding2022.md: ≤ 0.06 % / 1.3 % over the line's 8 load cases)."""
+    from pathlib import Path
+
+    from backend.commands.wear import _profile, _read
+
+    sc, _ = _read(str(Path(__file__).resolve().parents[3] / "examples" / "ding2022-line.toml"))
+    wheel, rail = _profile("LMA", sc, "wheel"), _profile("60E1", sc, "rail")
+    mix = OperatingMix([LoadCase("R300", "R300", 60.0, 65.0, start_chainage_m=2790.0, end_chainage_m=2870.0)],
+                       [Route("r", 1.0, {"R300": 1})])
+    state = WearState({(a, s): wheel for a in (1, 2, 3, 4) for s in ("left", "right")},
+                      {("R300", "left"): rail, ("R300", "right"): rail})
+    steps, out = {}, {}
+    for name, dt in (("wear", None), ("dynamics", 2e-4)):
+        s = sc.model_copy(deep=True)
+        s.solver.time_step_s = dt
+        f = simulation_load_case_function(s, mix, on_run=lambda case, res, n=name: steps.__setitem__(n, res.summary["time_step_s"]))
+        out[name] = f(state)["R300"]
+    assert steps["dynamics"] == 2e-4 and 3.0e-4 < steps["wear"] <= 4.0e-4
+    a, b = out["wear"], out["dynamics"]
+    area = sum(a.wheel_area_per_m.values()), sum(b.wheel_area_per_m.values())
+    assert area[1] > 0 and area[0] == pytest.approx(area[1], rel=0.01)
+    peak = max(float(d.max()) for d in a.wheel_depth_per_m.values()), max(float(d.max()) for d in b.wheel_depth_per_m.values())
+    assert peak[0] == pytest.approx(peak[1], rel=0.03)
