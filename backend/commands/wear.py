@@ -95,9 +95,16 @@ def _handler(args: argparse.Namespace) -> int:
             cfg["vehicle_km_per_day"] = args.vehicle_km_per_day
         mix = mix_from_config(cfg, _line(scenario), both_directions=True if args.both_directions else None)
         wheel = _profile(scenario.profiles.wheel, scenario, "wheel")
+        start_diameter = _start_diameter(scenario.profiles.wheel, wheel, scenario)
         rails = (_profile(scenario.profiles.rail_left, scenario, "rail"),
                  _profile(scenario.profiles.rail_right, scenario, "rail"))
         limits = WheelLimits.from_limit_set(_limit_set(args.limit_set))
+        if start_diameter is None:
+            from dataclasses import replace
+
+            limits = replace(limits, diameter_min=None, lim_air_gap_min=None)
+            print(f"railwear wear: {scenario.profiles.wheel}: no wheel diameter in the file (MiniProf "
+                  "DiameterTaperline): its diameter and LIM air gap are not forecast", file=sys.stderr)
     except (ScenarioError, OperatingMixError, UnknownWearLaw, ValueError, OSError) as exc:
         print(f"railwear wear: {exc}", file=sys.stderr)
         return 2
@@ -124,7 +131,9 @@ def _handler(args: argparse.Namespace) -> int:
     try:
         pred = predict_wear(state, f, mix, to_km=args.to_km, report_km=report_km, step_km=args.step_km,
                             depth_step=None if args.depth_step_mm <= 0 else args.depth_step_mm * 1e-3,
-                            limits=limits, nominal_radius=_wheel_radius(scenario), nominal_gap=_nominal_gap(scenario),
+                            limits=limits, nominal_radius=_wheel_radius(scenario),
+                            nominal_gap=_nominal_gap(scenario) if start_diameter is not None else None,
+                            start_radius=None if start_diameter is None else start_diameter / 2.0,
                             integrator=args.integrator)
     except (ValueError, ArithmeticError) as exc:
         print(f"railwear wear: {exc}", file=sys.stderr)
@@ -176,6 +185,19 @@ def _handler(args: argparse.Namespace) -> int:
     return 0
 
 
+def _start_diameter(ref: str, wheel, scenario) -> float | None:
+    """Diameter of the start wheel [m]: a standard profile is a new wheel (the vehicle's diameter);
+    a file gives it in its header (MiniProf ``DiameterTaperline``); None when it does not."""
+    from backend.physics.profiles import standard_profile
+
+    try:
+        standard_profile(ref)
+    except ValueError:
+        d = (getattr(wheel, "metadata", None) or {}).get("diameter")
+        return float(d) if d else None
+    return 2.0 * _wheel_radius(scenario)
+
+
 def _limit_set(ref: str | None):
     """The forecast's limit set: None = the default (EN 15313, 330-760 mm wheels, LIM gap 8-12 mm),
     a built-in name, or a JSON file ``{"name": ..., "limits": {measure: {"min", "max"}}}`` [mm]."""
@@ -190,8 +212,9 @@ def _limit_set(ref: str | None):
         return limit_set_from_dict(json.loads(p.read_text("utf-8")))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"--limit-set {p}: not JSON: {exc}") from None
-    except ValueError as exc:
-        raise ValueError(f"--limit-set {p}: {exc}") from None
+    except (ValueError, TypeError, AttributeError) as exc:
+        raise ValueError(f"--limit-set {p}: {exc} (expected {{\"name\": ..., \"limits\": {{measure: "
+                         f"{{\"min\": mm, \"max\": mm}}}}}})") from None
 
 
 def _wheel_radius(scenario) -> float:

@@ -61,7 +61,7 @@ SWEEP_COLUMNS = ["id", "job_id", "scenario_id", "line_name", "profile", "status"
                  "created_at", "decided_at"]
 DECISION_COLUMNS = ["id", "sweep_id", "line_name", "section_position", "section_type", "start_chainage_m",
                     "end_chainage_m", "state", "safe_speed_kmh", "posted_speed_kmh", "posted_exceeds_safe",
-                    "governing_criterion", "contact_jumps", "current", "changed", "created_at"]
+                    "governing_criterion", "current", "changed", "created_at", "contact_jumps"]
 DECISION_FILTERS = {"current": SpeedDecision.current, "line": SpeedDecision.line_name, "state": SpeedDecision.state,
                     "exceeded": SpeedDecision.posted_exceeds_safe}
 CRITERION_COLUMNS = ["state", "speed_kmh", "criterion", "value", "limit", "passed", "decisive"]

@@ -123,3 +123,24 @@ def test_wear_forecast_uses_the_fleets_limit_set_and_forecasts_the_lim_gap(servi
     assert fc["result"]["limits_mm"] == {"flange_thickness_mm": 26.0, "flange_height_mm": 36.0, "lim_air_gap_mm": 9.99}
     prof = next(p for p in fc["predicted_profiles"] if p["wheel"] == "axle1_left")
     assert 9.0 < prof["measures"]["lim_air_gap_mm"] < 9.99
+    # a measured wheel of the fleet (MiniProf DiameterTaperline 719.1924 mm): its forecast starts
+    # from that diameter, so the gap starts at 10 - (730 - 719.19)/2 = 4.60 mm, below 9.99 at 0 km
+    from pathlib import Path
+
+    data = (Path(__file__).resolve().parents[1] / "data" / "miniprof" / "left-wheel-v1-pre-dry.whl").read_bytes()
+    data = data.rstrip(b"\r\n") + f"\n# test {uuid.uuid4().hex}\n".encode()
+    up = c.post("/api/v1/profiles", files=[("files", ("m.whl", data, "application/octet-stream"))],
+                data={"fleet": fleet, "car": "9001", "axle": "1"})
+    assert up.status_code == 200, up.text
+    wheel_id = up.json()["files"][0]["profiles"][0]["wheel"]["id"]
+    r = c.post("/api/v1/forecasts", json={"scenario": {"scenario": DING}, "to_km": 10000.0, "step_km": 10000.0,
+                                          "depth_step_mm": 0.0, "synthetic": True, "wheel_id": wheel_id,
+                                          "km_per_day": 400.0})
+    assert r.status_code == 202, r.text
+    wait_job(c, r.json()["job_url"], timeout_s=180)
+    fc = c.get(r.json()["result_url"]).json()
+    assert fc["status"] == "done", fc.get("error")
+    gap = next(w for w in fc["wheels"] if w["measure"] == "lim_air_gap_mm")
+    assert gap["km_to_limit"] == 0.0 and gap["limit"] == 9.99  # the wheel's fleet's set
+    prof = next(p for p in fc["predicted_profiles"] if p["measures"].get("lim_air_gap_mm") is not None)
+    assert prof["measures"]["lim_air_gap_mm"] < 10.0 - (730.0 - 719.1924) / 2 + 1e-6

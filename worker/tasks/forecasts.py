@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import pickle
 import time
+from dataclasses import replace
 from datetime import date, timedelta
 from typing import Any
 
@@ -87,14 +88,37 @@ def _setup(session: Any, fc: WearForecast) -> dict[str, Any]:
         except ValueError:
             return read_profile(scenario.resolve(ref), kind=kind)
 
-    wheel = sims.wheel_profile(session, fc.measurement_id) if fc.measurement_id else None
-    if wheel is None:
-        wheel = sims.wheel_profile(session, row.wheel_measurement_id) or prof(scenario.profiles.wheel, "wheel")
+    wheel, start_diameter_mm = _start_wheel(session, fc, row, scenario, prof)
     rails = (prof(scenario.profiles.rail_left, "rail"), prof(scenario.profiles.rail_right, "rail"))
     state = WearState({(a, s): wheel for a in range(1, N_AXLES + 1) for s in ("left", "right")},
                       {(c.site, s): r for c in mix.load_cases for s, r in zip(("left", "right"), rails, strict=True)})
+    limits = _limits(session, fc)
+    if start_diameter_mm is None:  # a worn start of unknown diameter: its gap and diameter are unknown
+        limits = replace(limits, diameter_min=None, lim_air_gap_min=None)
     return {"scenario": scenario, "mix": mix, "state": state, "cfg": cfg, "params": dict(fc.params or {}),
-            "limits": _limits(session, fc)}
+            "limits": limits, "start_diameter_mm": start_diameter_mm}
+
+
+def _start_wheel(session: Any, fc: WearForecast, row: Any, scenario: Any, prof: Any) -> tuple[Any, float | None]:
+    """The forecast's start wheel profile and its diameter [mm]: a measured wheel (the forecast's
+    measurement, else the scenario's) with the diameter stored with it; else the scenario's
+    profile, a standard one taken as new (the vehicle's wheel diameter) or a file with its
+    header's diameter. None: a measured or file profile without a diameter."""
+    from backend.physics.profiles import standard_profile
+    from backend.profiles.models import ProfileMeasurement
+
+    for mid in (fc.measurement_id, row.wheel_measurement_id):
+        wheel = sims.wheel_profile(session, mid) if mid else None
+        if wheel is not None:
+            m = session.get(ProfileMeasurement, mid)
+            return wheel, (float(m.diameter_mm) if m is not None and m.diameter_mm else None)
+    ref = scenario.profiles.wheel
+    try:
+        return standard_profile(ref), 2000.0 * _wheel_radius(scenario)
+    except ValueError:
+        wheel = prof(ref, "wheel")
+        d = (getattr(wheel, "metadata", None) or {}).get("diameter")
+        return wheel, (float(d) * 1000.0 if d else None)
 
 
 def _limits(session: Any, fc: WearForecast) -> Any:
@@ -171,7 +195,10 @@ def _predict(session: Any, fc: WearForecast, setup: dict[str, Any]) -> Any:
                         report_km=p.get("report_km") or [to_km], step_km=float(p.get("step_km", 10000.0)),
                         depth_step=_depth_step(p), limits=setup["limits"],
                         nominal_radius=_wheel_radius(setup["scenario"]),
-                        nominal_gap=float(_vehicle(setup["scenario"]).lim.nominal_gap)), counter["step"]
+                        nominal_gap=(float(_vehicle(setup["scenario"]).lim.nominal_gap)
+                                     if setup["start_diameter_mm"] is not None else None),
+                        start_radius=(setup["start_diameter_mm"] / 2000.0
+                                      if setup["start_diameter_mm"] is not None else None)), counter["step"]
 
 
 def _vehicle(scenario: Any) -> Any:

@@ -220,8 +220,9 @@ def simulate(
     rail_profiles : (left, right) Profile, optional
     time_step_s : float, optional
     max_time_step_s : float, optional
-        Cap of the default step (0.9 × the stability bound) [s] instead of ``DEFAULT_MAX_STEP``
-        (explicit creep damping) / ``IMPLICIT_MAX_STEP``: the wear loop's load cases, whose
+        Cap of the default step (0.9 × the stability bound) with explicit creep damping [s]
+        instead of ``DEFAULT_MAX_STEP`` (the implicit treatment keeps ``IMPLICIT_MAX_STEP``, and
+        which of the two ``auto`` picks does not change): the wear loop's load cases, whose
         time-integrated wear converges at the stability-bounded step (docs/studies/ding2022.md),
         use ``backend.physics.wear.simulation.WEAR_MAX_TIME_STEP``. A given ``time_step_s`` (or the
         scenario's) wins.
@@ -297,13 +298,13 @@ def simulate(
         if dt is not None:
             creep_damping = "explicit" if dt <= stab["time_step_bound_s"] else "implicit"
         else:
-            cap = DEFAULT_MAX_STEP if max_time_step_s is None else max_time_step_s
-            creep_damping = "explicit" if explicit_dt * IMPLICIT_MIN_GAIN >= cap else "implicit"
+            creep_damping = "explicit" if explicit_dt * IMPLICIT_MIN_GAIN >= DEFAULT_MAX_STEP else "implicit"
     if creep_damping == "implicit" or scenario.solver.creep_damping != "auto":
         stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping=creep_damping)
     if dt is None:
-        cap = max_time_step_s if max_time_step_s is not None else (
-            IMPLICIT_MAX_STEP if creep_damping == "implicit" else DEFAULT_MAX_STEP)
+        # the implicit creep treatment keeps its validated cap; max_time_step_s lifts the explicit one
+        cap = IMPLICIT_MAX_STEP if creep_damping == "implicit" else (
+            DEFAULT_MAX_STEP if max_time_step_s is None else max_time_step_s)
         dt = min(cap, 0.9 * stab["time_step_bound_s"])
     elif dt > stab["time_step_bound_s"]:
         raise TimeStepError(f"{field}: {dt:.3g} s exceeds the stability bound {stab['time_step_bound_s']:.3g} s "

@@ -320,7 +320,8 @@ def predict_wear(
     min_step_km: float = 100.0,
     smoothing_length: float = DEFAULT_SMOOTHING_LENGTH,
     nominal_radius: float = NOMINAL_WHEEL_RADIUS,
-    nominal_gap: float = 0.010,
+    nominal_gap: float | None = 0.010,
+    start_radius: float | None = None,
     limits: WheelLimits | None = None,
     update_rails: bool = True,
     balance_tolerance: float = BALANCE_TOLERANCE,
@@ -352,10 +353,14 @@ def predict_wear(
     smoothing_length : float
         σ of the area-preserving smoothing [m].
     nominal_radius : float
-        New-wheel taperline radius [m] (diameter and LIM gap).
-    nominal_gap : float
+        New-wheel taperline radius [m] (the LIM gap's reference).
+    nominal_gap : float or None
         LIM air gap with new wheels [m]; gap = nominal − (r_new − r_now), mean of the axle's
-        two wheels (SPEC §3).
+        two wheels (SPEC §3). None: the gap is not tracked nor forecast (a start profile whose
+        diameter is unknown).
+    start_radius : float or None
+        Taperline radius of the start profiles [m]: a measured wheel's diameter / 2, from which
+        its diameter and gap go on. None: the start profiles are new wheels (``nominal_radius``).
     limits : WheelLimits
         Reprofiling limits for the forecast.
     update_rails : bool
@@ -393,6 +398,9 @@ def predict_wear(
     cases = mix.cases
     rails_move = update_rails and mix.vehicle_km_per_day is not None and mix.vehicle_km_per_day > 0
 
+    radius0 = nominal_radius if start_radius is None else float(start_radius)
+    if not radius0 > 0:
+        raise ValueError(f"start_radius must be > 0, got {start_radius}")
     reference = initial_state.copy()
     state = initial_state.copy()
     pred = WearPrediction()
@@ -401,7 +409,7 @@ def predict_wear(
     def record(km):
         pred.km.append(km)
         for key, prof in state.wheels.items():
-            pred.wheel_measures.setdefault(key, []).append(_safe_wheel_measures(prof, reference.wheels[key], nominal_radius))
+            pred.wheel_measures.setdefault(key, []).append(_safe_wheel_measures(prof, reference.wheels[key], radius0))
             pred.wheel_worn_area.setdefault(key, []).append(_worn_area(reference.wheels[key], prof))
             depth = _max_depth(reference.wheels[key], prof)
             pred.wheel_max_depth.setdefault(key, []).append(depth)
@@ -410,7 +418,7 @@ def predict_wear(
                     f"wheel {wheel_name(key)} is worn {depth * 1e3:.1f} mm deep at {km:.0f} km, more than "
                     f"{max_wheel_depth * 1e3:.0f} mm: no rim is left to wear, the prediction is outside the model's "
                     "range; predict to a shorter mileage or check the wear scale")
-        axles = sorted({k[0] for k in state.wheels})
+        axles = sorted({k[0] for k in state.wheels}) if nominal_gap is not None else []
         for ax in axles:
             ds = [pred.wheel_measures[k][-1]["diameter"] for k in state.wheels if k[0] == ax]
             r_now = 0.5 * float(np.nanmean(ds))
@@ -423,13 +431,16 @@ def predict_wear(
                 pred.rail_measures.setdefault(rk, []).append({"w1": np.nan, "w2": np.nan, "w3": np.nan})
             pred.rail_worn_area.setdefault(rk, []).append(_worn_area(reference.rails[rk], prof))
 
-    def rates_of(st):
+    def rates_of(st, at_km=None):
         try:
             rates = load_case_wear(st)
         except (WearRangeError, OperatingMixError, LoadCaseError):
             raise
         except ValueError as exc:  # e.g. a worn pair the dynamics refuses (ScenarioError)
-            where = "the initial profiles" if km == 0 else f"the profiles predicted for {km:.0f} km"
+            if at_km is not None:  # Heun's trial state at the end of the step
+                where = f"the profiles predicted (trial of the step) for {at_km:.0f} km"
+            else:
+                where = "the initial profiles" if km == 0 else f"the profiles predicted for {km:.0f} km"
             raise LoadCaseError(f"wear prediction stopped at {km:.0f} km: a load case failed on {where}: {exc}") from exc
         pred.load_case_calls += 1
         missing = set(cases) - set(rates)
@@ -456,7 +467,7 @@ def predict_wear(
                 trial.wheels[key] = apply_depth(state.wheels[key], rate * dkm, smoothing_length, "wheel").profile
             for rk, rate in r.rail.items():
                 trial.rails[rk] = apply_depth(state.rails[rk], rate * dkm, smoothing_length, "rail").profile
-            r = r.mean_with(rates_of(trial))
+            r = r.mean_with(rates_of(trial, at_km=km + dkm))
         for key, rate in r.wheel.items():
             upd = apply_depth(state.wheels[key], rate * dkm, smoothing_length, "wheel")
             # worn profile area from the law (volume / 2π r at each contact) vs the profile change

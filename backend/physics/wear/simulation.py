@@ -89,8 +89,8 @@ class LoadCaseSimulationError(ValueError):
 def _failed(case: LoadCase, exc: ValueError) -> LoadCaseSimulationError:
     """The error with the load case it came from in front (the scenario's checks of a worn pair
     do not know which case, speed and direction they were run for)."""
-    return LoadCaseSimulationError(f"load case {case.name!r} (site {case.site}, {case.speed_kmh:g} km/h, "
-                                   f"{case.direction}): {exc}")
+    speed = f"{case.speed_kmh:g} km/h" if case.speed_kmh else "the scenario's speed"
+    return LoadCaseSimulationError(f"load case {case.name!r} (site {case.site}, {speed}, {case.direction}): {exc}")
 
 
 def _wheel_key(label: str) -> tuple[int, str]:

@@ -308,5 +308,26 @@ def test_forecast_includes_the_lim_air_gap_and_follows_a_limit_set(s1002, rail60
     assert out["limits_mm"] == pytest.approx({"flange_thickness_mm": 26.0, "flange_height_mm": 36.0,
                                               "lim_air_gap_mm": 9.95}, abs=1e-9)
     assert out["reports"][-1]["wheels"]["axle1_left"]["lim_air_gap_mm"] == pytest.approx(gap[-1] * 1e3, abs=1e-9)
+    j = int(np.nonzero(gap <= 0.00995)[0][0])
+    t = (gap[j - 1] - 0.00995) / (gap[j - 1] - gap[j])
     assert out["forecast"]["axle1_left"]["limit_reached_km"]["lim_air_gap_mm"] == pytest.approx(
-        p.forecast[(1, "left")]["lim_air_gap_mm"], abs=0)
+        p.km[j - 1] + t * (p.km[j] - p.km[j - 1]), rel=1e-12)
+
+
+def test_a_measured_start_carries_its_diameter_into_the_gap_and_an_unknown_one_is_not_forecast(s1002, rail60):
+    """SPEC §3: gap = nominal − (r_new − r_now). A forecast that starts from a measured wheel of
+    720.11 mm (``start_radius``) starts its diameter there and its gap at 10 − (730 − 720.11)/2 =
+    5.05 mm, already below 8 mm: the gap limit is reached at 0 km. Without a known diameter
+    (``nominal_gap=None``) the gap is neither tracked nor forecast."""
+    mix = _mix(1.0)
+    p = _predict(s1002, rail60, mix, to_km=10000.0, report_km=(10000.0,), start_radius=0.72011 / 2)
+    d0 = 0.5 * (p.measure_series((1, "left"), "diameter")[0] + p.measure_series((1, "right"), "diameter")[0])
+    assert d0 == pytest.approx(0.72011, abs=1e-9)
+    assert p.lim_gap[1][0] == pytest.approx(0.010 - (0.730 - 0.72011) / 2, abs=1e-9)
+    assert p.forecast[(1, "left")]["lim_air_gap_mm"] == 0.0
+    q = _predict(s1002, rail60, mix, to_km=10000.0, report_km=(10000.0,), nominal_gap=None)
+    assert q.lim_gap == {} and "lim_air_gap_mm" not in q.forecast[(1, "left")]
+    assert q.to_dict()["reports"][-1]["wheels"]["axle1_left"]["lim_air_gap_mm"] is None
+    # the wear itself does not depend on where the diameter starts
+    np.testing.assert_allclose(p.measure_series((1, "left"), "flange_thickness"),
+                               q.measure_series((1, "left"), "flange_thickness"), rtol=0, atol=1e-12)

@@ -98,8 +98,8 @@ def test_simulation_driver_passes_state_profiles_and_maps_reverse(s1002, rail60)
 
 def test_a_refused_load_case_names_itself(s1002, rail60):
     """When the dynamics refuse a load case's input (here the scenario check of a worn pair), the
-    error names the load case, its site, speed and direction; the CLI prints it with the mileage
-    (mileage.LoadCaseError) and exits 2."""
+    error names the load case, its site, speed and direction (predict_wear then adds the mileage:
+    test_mileage.py, test_a_load_case_that_fails_midway_stops_with_the_mileage)."""
     from backend.physics.scenario import ScenarioError, scenario_from_dict
     from backend.physics.wear.simulation import LoadCaseSimulationError
 
@@ -222,6 +222,31 @@ def test_cli_wear_lim_gap_starts_at_the_vehicles_nominal_gap(tmp_path, capsys):
     w = out["reports"][-1]["wheels"]
     loss = (730.0 - 0.5 * (w["axle1_left"]["diameter_mm"] + w["axle1_right"]["diameter_mm"])) / 2.0
     assert w["axle1_left"]["lim_air_gap_mm"] == pytest.approx(12.0 - loss, abs=1e-6) and loss > 0
+
+
+def test_cli_wear_measured_start_wheel_diameter(tmp_path, capsys):
+    """A scenario whose wheel is a measured MiniProf file starts from the file's diameter
+    (DiameterTaperline 719.1924 mm): the LIM gap starts at 10 − (730 − 719.19)/2 = 4.60 mm, below
+    its 8 mm minimum at 0 km. A file without a diameter: the gap and the diameter are not
+    forecast, and the CLI says so."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[3]
+    text = (root / "examples" / "ding2022-line.toml").read_text()
+    base = ["--to-km", "10000", "--report-km", "10000", "--json", "--synthetic", "--depth-step-mm", "0",
+            "--step-km", "10000"]
+    for name in ("left-wheel-v1-pre-dry.whl", "avg_wheel.whl"):
+        sc = tmp_path / f"{name}.toml"
+        sc.write_text(text.replace('wheel = "LMA"', f'wheel = "{(root / "tests" / "data" / "miniprof" / name).as_posix()}"'))
+        assert main(["wear", str(sc), "--out", str(tmp_path / name), *base]) == 0
+        out = json.loads(capsys.readouterr().out) if name.startswith("left") else None
+        if out is not None:
+            assert out["lim_air_gap_mm"]["1"][0] == pytest.approx(10.0 - (730.0 - 719.1924) / 2, abs=1e-6)
+            assert out["forecast"]["axle1_left"]["limit_reached_km"]["lim_air_gap_mm"] == 0.0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert "no wheel diameter in the file" in captured.err
+    assert out["lim_air_gap_mm"] == {} and "lim_air_gap_mm" not in out["forecast"]["axle1_left"]["limit_reached_km"]
 
 
 def test_cli_wear_bad_input(tmp_path, capsys):
