@@ -178,7 +178,21 @@ function drawDecision() {
       d.value !== undefined && d.value !== null ? ` (${valueText(d.governing_criterion, d.value)} against ${valueText(d.governing_criterion, d.limit)}, margin ${fmt(100 * (d.margin ?? 0), 0)} %)` : "",
       d.location ? el("span", { class: "note" }, ` — ${where(d.location)}`) : null);
     box.append(row);
+    const jumps = contactJumps(s);
+    if (jumps.length) {
+      const j = jumps[0];
+      box.append(el("p", { class: "flag contact-warning", "data-state": s, role: "note" },
+        el("b", {}, "Contact model: "), `in ${s} the contact point jumps across the wheel from ${fmt(j.from_mm, 1)} to ${fmt(j.to_mm, 1)} mm`,
+        j.angle_from_rad !== undefined ? ` (contact angle ${fmt(j.angle_from_rad, 2)} → ${fmt(j.angle_to_rad, 2)} rad)` : "",
+        ` at y = ${fmt(j.y_mm, 1)} mm${jumps.length > 1 ? ` (${jumps.length} such jumps)` : ""}: a conformal wheel–rail pair that the single-point Hertz contact does not describe. This state's criteria depend on the contact table's step; its safe speed is not a finding.`));
+    }
   }
+}
+
+/** Tread-to-flange jumps of a state's contact tables (GET /sweeps/{id} `contact_jumps`, or a CLI result's). */
+function contactJumps(s) {
+  const all = state.sweep?.contact_jumps ?? state.doc?.contact_jumps ?? null;
+  return (all && Array.isArray(all[s])) ? all[s] : [];
 }
 
 function drawSpeedTable() {
