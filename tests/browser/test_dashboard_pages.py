@@ -206,6 +206,29 @@ def test_speed_limit_page_criteria_per_speed_and_state(page, demo, tmp_path, art
     assert page.errors == [], page.errors
 
 
+def test_speed_page_warns_of_a_state_with_contact_jumps(page, demo):
+    """A sweep whose state's contact tables jump from tread to flange (GET /sweeps/{id}
+    ``contact_jumps``, session 4's predicted pair) gets a warning under that state's decision:
+    the safe speed of a conformal pair is not a finding. The answer is the demo sweep's with one
+    jump added to worn-worn (the demo's own tables have none). Runs before the API-key test,
+    whose key the app's key cache remembers for a while."""
+    import json as _json
+
+    jump = {"y_mm": 6.1, "from_mm": 59.3, "to_mm": 35.2, "jump_mm": 24.1, "angle_from_rad": 0.06, "angle_to_rad": 0.86}
+
+    def add_jump(route):
+        body = _json.loads(route.fetch().text())
+        body["contact_jumps"] = {"new-new": [], "new-worn": [], "worn-worn": [jump]}
+        route.fulfill(status=200, content_type="application/json", body=_json.dumps(body))
+
+    page.page.route(f"**/api/v1/sweeps/{demo['sweep_id']}", add_jump)
+    page.open(f"/static/speed.html?sweep={demo['sweep_id']}")
+    warn = page.page.locator("#decision p.contact-warning")
+    assert warn.count() == 1 and warn.get_attribute("data-state") == "worn-worn"
+    text = warn.text_content()
+    assert "from 59.3 to 35.2 mm" in text and "0.06 → 0.86 rad" in text and "not a finding" in text
+    assert page.errors == [], page.errors
+
 def test_wear_page_profiles_depth_area_and_limits(page, demo, tmp_path, artifact_dir):
     load = page.open(f"/static/wear.html?forecast={demo['forecast_id']}")
     _report("wear progression", load)
@@ -427,26 +450,3 @@ def test_api_key_banner_then_pages_work_with_the_key(browser, demo):
         with demo["factory"]() as session:
             session.execute(delete(ApiKey))
             session.commit()
-
-
-def test_speed_page_warns_of_a_state_with_contact_jumps(page, demo):
-    """A sweep whose state's contact tables jump from tread to flange (GET /sweeps/{id}
-    ``contact_jumps``, session 4's predicted pair) gets a warning under that state's decision:
-    the safe speed of a conformal pair is not a finding. The answer is the demo sweep's with one
-    jump added to worn-worn (the demo's own tables have none)."""
-    import json as _json
-
-    jump = {"y_mm": 6.1, "from_mm": 59.3, "to_mm": 35.2, "jump_mm": 24.1, "angle_from_rad": 0.06, "angle_to_rad": 0.86}
-
-    def add_jump(route):
-        body = _json.loads(route.fetch().text())
-        body["contact_jumps"] = {"new-new": [], "new-worn": [], "worn-worn": [jump]}
-        route.fulfill(status=200, content_type="application/json", body=_json.dumps(body))
-
-    page.page.route(f"**/api/v1/sweeps/{demo['sweep_id']}", add_jump)
-    page.open(f"/static/speed.html?sweep={demo['sweep_id']}")
-    warn = page.page.locator("#decision p.contact-warning")
-    assert warn.count() == 1 and warn.get_attribute("data-state") == "worn-worn"
-    text = warn.text_content()
-    assert "from 59.3 to 35.2 mm" in text and "0.06 → 0.86 rad" in text and "not a finding" in text
-    assert page.errors == [], page.errors
