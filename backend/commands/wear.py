@@ -80,7 +80,13 @@ def _handler(args: argparse.Namespace) -> int:
     from backend.physics.wear import WheelLimits, predict_wear
     from backend.physics.wear.laws import UnknownWearLaw, get_wear_law
     from backend.physics.wear.linemix import mix_from_config
-    from backend.physics.wear.mileage import OperatingMixError, WearState, wheel_name
+    from backend.physics.wear.mileage import (
+        OperatingMixError,
+        WearState,
+        profile_start_diameter,
+        start_options,
+        wheel_name,
+    )
     from backend.physics.wear.simulation import available_cpus, simulation_load_case_function
     from backend.physics.wear.synthetic import synthetic_load_case_function
 
@@ -95,14 +101,12 @@ def _handler(args: argparse.Namespace) -> int:
             cfg["vehicle_km_per_day"] = args.vehicle_km_per_day
         mix = mix_from_config(cfg, _line(scenario), both_directions=True if args.both_directions else None)
         wheel = _profile(scenario.profiles.wheel, scenario, "wheel")
-        start_diameter = _start_diameter(scenario.profiles.wheel, wheel, scenario)
+        start_diameter = profile_start_diameter(scenario.profiles.wheel, wheel, 2.0 * _wheel_radius(scenario))
         rails = (_profile(scenario.profiles.rail_left, scenario, "rail"),
                  _profile(scenario.profiles.rail_right, scenario, "rail"))
-        limits = WheelLimits.from_limit_set(_limit_set(args.limit_set))
+        start = start_options(start_diameter, WheelLimits.from_limit_set(_limit_set(args.limit_set)),
+                              _nominal_gap(scenario))
         if start_diameter is None:
-            from dataclasses import replace
-
-            limits = replace(limits, diameter_min=None, lim_air_gap_min=None)
             print(f"railwear wear: {scenario.profiles.wheel}: no wheel diameter in the file (MiniProf "
                   "DiameterTaperline): its diameter and LIM air gap are not forecast", file=sys.stderr)
     except (ScenarioError, OperatingMixError, UnknownWearLaw, ValueError, OSError) as exc:
@@ -131,9 +135,7 @@ def _handler(args: argparse.Namespace) -> int:
     try:
         pred = predict_wear(state, f, mix, to_km=args.to_km, report_km=report_km, step_km=args.step_km,
                             depth_step=None if args.depth_step_mm <= 0 else args.depth_step_mm * 1e-3,
-                            limits=limits, nominal_radius=_wheel_radius(scenario),
-                            nominal_gap=_nominal_gap(scenario) if start_diameter is not None else None,
-                            start_radius=None if start_diameter is None else start_diameter / 2.0,
+                            nominal_radius=_wheel_radius(scenario), **start,
                             integrator=args.integrator)
     except (ValueError, ArithmeticError) as exc:
         print(f"railwear wear: {exc}", file=sys.stderr)
@@ -183,19 +185,6 @@ def _handler(args: argparse.Namespace) -> int:
             print(f"  {name}: Sd {w['flange_thickness_mm']:.2f} mm, Sh {w['flange_height_mm']:.2f} mm, "
                   f"qR {w['qr_mm']:.2f} mm, worn area {w['worn_area_mm2']:.1f} mm²")
     return 0
-
-
-def _start_diameter(ref: str, wheel, scenario) -> float | None:
-    """Diameter of the start wheel [m]: a standard profile is a new wheel (the vehicle's diameter);
-    a file gives it in its header (MiniProf ``DiameterTaperline``); None when it does not."""
-    from backend.physics.profiles import standard_profile
-
-    try:
-        standard_profile(ref)
-    except ValueError:
-        d = (getattr(wheel, "metadata", None) or {}).get("diameter")
-        return float(d) if d else None
-    return 2.0 * _wheel_radius(scenario)
 
 
 def _limit_set(ref: str | None):

@@ -16,7 +16,6 @@ from __future__ import annotations
 import logging
 import pickle
 import time
-from dataclasses import replace
 from datetime import date, timedelta
 from typing import Any
 
@@ -65,7 +64,7 @@ def _setup(session: Any, fc: WearForecast) -> dict[str, Any]:
     from backend.physics.scenario import scenario_from_dict
     from backend.physics.track import line_by_name, read_line
     from backend.physics.wear.linemix import mix_from_config
-    from backend.physics.wear.mileage import WearState
+    from backend.physics.wear.mileage import WearState, start_options
 
     row = load_scenario_row(session, fc.scenario_id)
     doc = sims.scenario_dict(session, row, get_settings().data_dir)
@@ -88,37 +87,29 @@ def _setup(session: Any, fc: WearForecast) -> dict[str, Any]:
         except ValueError:
             return read_profile(scenario.resolve(ref), kind=kind)
 
-    wheel, start_diameter_mm = _start_wheel(session, fc, row, scenario, prof)
+    wheel, start_diameter = _start_wheel(session, fc, row, scenario, prof)
     rails = (prof(scenario.profiles.rail_left, "rail"), prof(scenario.profiles.rail_right, "rail"))
     state = WearState({(a, s): wheel for a in range(1, N_AXLES + 1) for s in ("left", "right")},
                       {(c.site, s): r for c in mix.load_cases for s, r in zip(("left", "right"), rails, strict=True)})
-    limits = _limits(session, fc)
-    if start_diameter_mm is None:  # a worn start of unknown diameter: its gap and diameter are unknown
-        limits = replace(limits, diameter_min=None, lim_air_gap_min=None)
+    start = start_options(start_diameter, _limits(session, fc), float(_vehicle(scenario).lim.nominal_gap))
     return {"scenario": scenario, "mix": mix, "state": state, "cfg": cfg, "params": dict(fc.params or {}),
-            "limits": limits, "start_diameter_mm": start_diameter_mm}
+            "limits": start["limits"], "start": start}
 
 
 def _start_wheel(session: Any, fc: WearForecast, row: Any, scenario: Any, prof: Any) -> tuple[Any, float | None]:
-    """The forecast's start wheel profile and its diameter [mm]: a measured wheel (the forecast's
+    """The forecast's start wheel profile and its diameter [m]: a measured wheel (the forecast's
     measurement, else the scenario's) with the diameter stored with it; else the scenario's
-    profile, a standard one taken as new (the vehicle's wheel diameter) or a file with its
-    header's diameter. None: a measured or file profile without a diameter."""
-    from backend.physics.profiles import standard_profile
+    profile (``mileage.profile_start_diameter``). None: a profile without a diameter."""
+    from backend.physics.wear.mileage import profile_start_diameter
     from backend.profiles.models import ProfileMeasurement
 
     for mid in (fc.measurement_id, row.wheel_measurement_id):
         wheel = sims.wheel_profile(session, mid) if mid else None
         if wheel is not None:
             m = session.get(ProfileMeasurement, mid)
-            return wheel, (float(m.diameter_mm) if m is not None and m.diameter_mm else None)
-    ref = scenario.profiles.wheel
-    try:
-        return standard_profile(ref), 2000.0 * _wheel_radius(scenario)
-    except ValueError:
-        wheel = prof(ref, "wheel")
-        d = (getattr(wheel, "metadata", None) or {}).get("diameter")
-        return wheel, (float(d) * 1000.0 if d else None)
+            return wheel, (float(m.diameter_mm) / 1000.0 if m is not None and m.diameter_mm else None)
+    wheel = prof(scenario.profiles.wheel, "wheel")
+    return wheel, profile_start_diameter(scenario.profiles.wheel, wheel, 2.0 * _wheel_radius(scenario))
 
 
 def _limits(session: Any, fc: WearForecast) -> Any:
@@ -193,12 +184,8 @@ def _predict(session: Any, fc: WearForecast, setup: dict[str, Any]) -> Any:
     to_km = float(p.get("to_km", 90000.0))
     return predict_wear(setup["state"], load_case_wear, mix, to_km=to_km,
                         report_km=p.get("report_km") or [to_km], step_km=float(p.get("step_km", 10000.0)),
-                        depth_step=_depth_step(p), limits=setup["limits"],
-                        nominal_radius=_wheel_radius(setup["scenario"]),
-                        nominal_gap=(float(_vehicle(setup["scenario"]).lim.nominal_gap)
-                                     if setup["start_diameter_mm"] is not None else None),
-                        start_radius=(setup["start_diameter_mm"] / 2000.0
-                                      if setup["start_diameter_mm"] is not None else None)), counter["step"]
+                        depth_step=_depth_step(p), nominal_radius=_wheel_radius(setup["scenario"]),
+                        **setup["start"]), counter["step"]
 
 
 def _vehicle(scenario: Any) -> Any:

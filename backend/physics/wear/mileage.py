@@ -28,7 +28,7 @@ wheels of every axle); rails ``(site, side)``.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -217,6 +217,30 @@ class WheelLimits:
         out = {"flange_thickness_mm": self.flange_thickness_min, "flange_height_mm": self.flange_height_max,
                "qr_mm": self.qr_min, "diameter_mm": self.diameter_min, "lim_air_gap_mm": self.lim_air_gap_min}
         return {k: v * 1000.0 for k, v in out.items() if v is not None}
+
+
+def start_options(start_diameter: float | None, limits: WheelLimits, nominal_gap: float) -> dict:
+    """``limits``, ``nominal_gap`` and ``start_radius`` of :func:`predict_wear` for start wheels of
+    diameter ``start_diameter`` [m]. None: unknown (a worn wheel without a measured diameter):
+    its diameter and LIM air gap are then neither tracked nor forecast."""
+    if start_diameter is None:
+        return {"limits": replace(limits, diameter_min=None, lim_air_gap_min=None), "nominal_gap": None,
+                "start_radius": None}
+    return {"limits": limits, "nominal_gap": nominal_gap, "start_radius": float(start_diameter) / 2.0}
+
+
+def profile_start_diameter(ref: str, profile, new_diameter: float) -> float | None:
+    """Diameter [m] of a start wheel given by a scenario's profile reference: a standard profile is a
+    new wheel (``new_diameter``); a file gives it in its header (MiniProf ``DiameterTaperline``,
+    ``metadata['diameter']``); None when it does not."""
+    from backend.physics.profiles import standard_profile  # noqa: PLC0415
+
+    try:
+        standard_profile(ref)
+    except ValueError:
+        d = (getattr(profile, "metadata", None) or {}).get("diameter")
+        return float(d) if d else None
+    return float(new_diameter)
 
 
 @dataclass
