@@ -323,6 +323,10 @@ class WearLaw:
     reference: str
     needs_sliding_speed: bool = False
     parameter_names: tuple[str, ...] = field(default=())
+    #: the kernel is a law of the patch's total Tγ = Σ wear_density · area and shares its mass in
+    #: proportion to wear_density (Pearce–Sherratt); the energy distribution then needs one
+    #: kernel call per patch instead of the element grid
+    patch_total: bool = False
 
     @property
     def density(self) -> float:
@@ -353,7 +357,8 @@ def get_wear_law(name: str, parameters: dict | None = None, density: float = STE
         p = _params_dict(PearceSherratt1991.PARAMETERS, parameters, name)
         names = tuple(PearceSherratt1991.PARAMETERS) + ("density", "rolling_speed")
         vec = np.array([p[k] for k in PearceSherratt1991.PARAMETERS] + [density, 0.0])
-        return WearLaw(name, pearce_sherratt_kernel, vec, "Pearce & Sherratt 1991; Ding2022 eq. 7", False, names)
+        return WearLaw(name, pearce_sherratt_kernel, vec, "Pearce & Sherratt 1991; Ding2022 eq. 7", False, names,
+                       patch_total=True)
     if name == "usfd":
         overrides = dict(parameters or {})
         convention = overrides.pop("convention", "continuous")

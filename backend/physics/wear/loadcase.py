@@ -52,7 +52,7 @@ import numpy as np
 from numba import njit
 
 from . import curves
-from .kik_piotrowski import VIRTUAL_PENETRATION_FACTOR, deposit_point
+from .kik_piotrowski import VIRTUAL_PENETRATION_FACTOR, band_work, deposit_point
 from .laws import WearLaw, get_wear_law
 from .patch import (
     energy_patch_elements,
@@ -187,11 +187,21 @@ class LoadCaseWear:
     undeposited_fraction: float = 0.0
 
 
+def strip_fractions(nx: int, ny: int) -> np.ndarray:
+    """Share of a Hertz patch's load (and of its energy-weighted wear) in each of its ``ny``
+    strips on the ``nx × ny`` element grid of :func:`energy_patch_elements` [–], Σ = 1.
+
+    The element grid scales with the semi-axes, so the shares do not depend on them."""
+    _y, dy, dx, shape, _d, _s = energy_patch_elements(1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, nx, ny)
+    per_strip = shape.reshape(ny, nx).sum(axis=1) * dx * dy
+    return per_strip / per_strip.sum()
+
+
 @njit(cache=True)
 def _accumulate_energy(kernel, params, rail_kernel, rail_params, density, rail_density,
                        s_w, s_r, a, b, n_force, tg, xix, xiy, phi, speed, ds, radius,
                        nodes_w, nodes_r, nx, ny, orient_w, orient_r, scale, rail_scale,
-                       kp, lat_w, hei_w, lat_r, hei_r, pen, epsilon):
+                       kp, lat_w, hei_w, lat_r, hei_r, pen, epsilon, patch_total, fractions, work):
     amount_w = np.zeros(nodes_w.shape[0])
     amount_r = np.zeros(nodes_r.shape[0])
     mass_w = 0.0
@@ -199,6 +209,13 @@ def _accumulate_energy(kernel, params, rail_kernel, rail_params, density, rail_d
     mass_r = 0.0
     lost_w = 0.0
     lost_r = 0.0
+    # patch-total laws (both): one kernel call on the patch's Tγ, its mass shared by the strips'
+    # fixed load fractions; the buffers below are reused from point to point
+    one = np.ones(1)
+    tg_one = np.zeros(1)
+    y_fast = np.zeros(ny)
+    depth_w_fast = np.zeros(ny)
+    depth_r_fast = np.zeros(ny)
     n, k = a.shape
     for i in range(n):
         if ds[i] <= 0.0:
@@ -208,12 +225,30 @@ def _accumulate_energy(kernel, params, rail_kernel, rail_params, density, rail_d
         for c in range(k):
             if not (n_force[i, c] > 0.0) or not (a[i, c] > 0.0) or not (b[i, c] > 0.0):
                 continue
-            y_strip, dy, dx, shape, dens, slide = energy_patch_elements(
-                a[i, c], b[i, c], tg[i, c], xix[i, c], xiy[i, c], phi[i, c], speed[i], nx, ny)
-            p0 = 3.0 * n_force[i, c] / (2.0 * np.pi * a[i, c] * b[i, c])
-            pressure = shape * p0
-            depth_w, m_w = strip_depths(kernel, params, pressure, dens, slide, dx, dy, nx, ny, density)
-            depth_r, m_r = strip_depths(rail_kernel, rail_params, pressure, dens, slide, dx, dy, nx, ny, rail_density)
+            if patch_total:
+                if not (tg[i, c] > 0.0):
+                    continue
+                tg_one[0] = tg[i, c]
+                m_w = kernel(one, tg_one, one, one, params)[0]  # Σ over the patch [kg/m]
+                m_r = rail_kernel(one, tg_one, one, one, rail_params)[0]
+                if not (m_w > 0.0) and not (m_r > 0.0):
+                    continue
+                dy = 2.0 * b[i, c] / ny
+                for j in range(ny):
+                    y_fast[j] = -b[i, c] + (j + 0.5) * dy
+                    depth_w_fast[j] = m_w / density * fractions[j] / dy
+                    depth_r_fast[j] = m_r / rail_density * fractions[j] / dy
+                y_strip = y_fast
+                depth_w = depth_w_fast
+                depth_r = depth_r_fast
+            else:
+                y_strip, dy, dx, shape, dens, slide = energy_patch_elements(
+                    a[i, c], b[i, c], tg[i, c], xix[i, c], xiy[i, c], phi[i, c], speed[i], nx, ny)
+                p0 = 3.0 * n_force[i, c] / (2.0 * np.pi * a[i, c] * b[i, c])
+                pressure = shape * p0
+                depth_w, m_w = strip_depths(kernel, params, pressure, dens, slide, dx, dy, nx, ny, density)
+                depth_r, m_r = strip_depths(rail_kernel, rail_params, pressure, dens, slide, dx, dy, nx, ny,
+                                            rail_density)
             r = radius[i, c]
             fw = scale * ds[i] / (2.0 * np.pi * r)
             fr = rail_scale * ds[i]
@@ -222,7 +257,7 @@ def _accumulate_energy(kernel, params, rail_kernel, rail_params, density, rail_d
             mass_r += rail_scale * m_r * ds[i]
             lw, lr = deposit_point(amount_w, nodes_w, amount_r, nodes_r, depth_w, depth_r, y_strip, dy, fw, fr,
                                    2.0 * np.pi * r, s_w[i, c], s_r[i, c], orient_w, orient_r, kp, lat_w, hei_w,
-                                   lat_r, hei_r, pen[i, c], epsilon, a[i, c])
+                                   lat_r, hei_r, pen[i, c], epsilon, a[i, c], work)
             lost_w += lw
             lost_r += lr
     return amount_w, amount_r, mass_w, ring_w, mass_r, lost_w, lost_r
@@ -316,6 +351,8 @@ def compute_load_case_wear(
     rail_axles: dict[str, set] = {side: set() for side in rail_nodes}
 
     out = LoadCaseWear(distance=distance)
+    fractions = strip_fractions(nx, ny)
+    work = band_work()
     mass_total = 0.0
     lost_total = 0.0
     for ser in series:
@@ -345,12 +382,13 @@ def compute_load_case_wear(
                 ch("normal_force"), tg, ch("creepage_longitudinal"), ch("creepage_lateral"), ch("spin"),
                 ser.speed, ser.distance_step, np.ascontiguousarray(radius), nodes_w, nodes_r, nx, ny,
                 float(orientation_wheel), float(orientation_rail), float(scale), float(rail_scale),
-                kp, lat_w, hei_w, lat_r, hei_r, pen, VIRTUAL_PENETRATION_FACTOR)
+                kp, lat_w, hei_w, lat_r, hei_r, pen, VIRTUAL_PENETRATION_FACTOR,
+                law_w.patch_total and law_r.patch_total, fractions, work)
         else:
             aw, ar, mw, rw, mr, lw, lr = _accumulate_fastsim(
                 ser, law_w, law_r, s_w, s_r, radius, nodes_w, nodes_r, nx, ny, orientation_wheel,
                 orientation_rail, scale, rail_scale, fastsim, fastsim_options or {},
-                (kp, lat_w, hei_w, lat_r, hei_r, pen))
+                (kp, lat_w, hei_w, lat_r, hei_r, pen), work)
         widths_w = node_widths(nodes_w)
         out.wheel_depth_per_m[key] = aw / widths_w / distance
         out.wheel_volume_per_m[key] = mw / law_w.density / distance
@@ -371,7 +409,7 @@ def compute_load_case_wear(
 
 
 def _accumulate_fastsim(ser, law_w, law_r, s_w, s_r, radius, nodes_w, nodes_r, nx, ny, orient_w, orient_r,
-                        scale, rail_scale, fastsim, options, kp_args):
+                        scale, rail_scale, fastsim, options, kp_args, work):
     if fastsim is None:
         try:
             from backend.physics.contact import fastsim as fastsim  # noqa: PLC0415
@@ -412,7 +450,7 @@ def _accumulate_fastsim(ser, law_w, law_r, s_w, s_r, radius, nodes_w, nodes_r, n
             mass_r += rail_scale * mr * ds
             lw, lr = deposit_point(amount_w, nodes_w, amount_r, nodes_r, dw, dr, y_strip, dy, fw, fr,
                                    2 * np.pi * radius[i, c], s_w[i, c], s_r[i, c], float(orient_w), float(orient_r),
-                                   kp, lat_w, hei_w, lat_r, hei_r, pen[i, c], VIRTUAL_PENETRATION_FACTOR, a[i, c])
+                                   kp, lat_w, hei_w, lat_r, hei_r, pen[i, c], VIRTUAL_PENETRATION_FACTOR, a[i, c], work)
             lost_w += lw
             lost_r += lr
     return amount_w, amount_r, mass_w, ring_w, mass_r, lost_w, lost_r

@@ -134,3 +134,71 @@ def test_unknown_patch_is_refused(s1002, rail60):
     ser = _series(_tread_contacts(s1002, rail60)[:1])
     with pytest.raises(ValueError, match="patch"):
         compute_load_case_wear([ser], {(1, "left"): s1002}, {"left": rail60}, patch="elliptic")
+
+
+@pytest.mark.parametrize("force_factor", [1.0, 10.0])  # Tγ 46 N (region I) and 460 N (region III)
+def test_patch_total_law_gives_the_element_grid_result(s1002, rail60, force_factor):
+    """Pearce–Sherratt is a law of the patch's Tγ (Ding2022 eq. 7) whose mass the energy flow density
+    shares over the patch (eq. 5: Σ (Tγ/A)(p/p̄) dA = Tγ). Its one-call path (``patch_total``) gives
+    the element grid's wheel and rail depths and volumes with either patch (relative 1e-12)."""
+    from dataclasses import replace
+
+    from backend.physics.wear.laws import get_wear_law
+
+    ser = _series(_tread_contacts(s1002, rail60))
+    for name in ("force_longitudinal", "force_lateral"):
+        ser.channels[name] = ser.channels[name] * force_factor
+    law = get_wear_law("pearce_sherratt")
+    assert law.patch_total
+    element_law = replace(law, patch_total=False)
+    for patch in ("hertz", "kik_piotrowski"):
+        fast = compute_load_case_wear([ser], {(1, "left"): s1002}, {"left": rail60}, law, patch=patch)
+        grid = compute_load_case_wear([ser], {(1, "left"): s1002}, {"left": rail60}, element_law, patch=patch)
+        for a, b in ((fast.wheel_depth_per_m[(1, "left")], grid.wheel_depth_per_m[(1, "left")]),
+                     (fast.rail_depth_per_passage["left"], grid.rail_depth_per_passage["left"])):
+            assert np.max(b) > 0
+            assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+        assert fast.wheel_volume_per_m[(1, "left")] == pytest.approx(grid.wheel_volume_per_m[(1, "left")],
+                                                                     rel=1e-12, abs=0)
+
+
+@pytest.mark.parametrize("semi_axis_b", [None, 1e-6])  # Hertz b; a strip finer than the reused buffers
+def test_band_strips_land_where_a_search_puts_them(semi_axis_b):
+    """The wear accumulation deposits each KP strip on the node interval its walk along the profile
+    passed, and falls back to fresh arrays where a strip is finer than its reused buffers. On a wide
+    conformal band (arcs 300 / 310 mm, Kik & Piotrowski's gap) the node amounts equal those of the
+    same strips (``band_strips``) deposited by a binary search (``patch.deposit``), relative 1e-12."""
+    from backend.physics.contact.geometry import B_MIN
+    from backend.physics.wear.curves import lateral_to_arclength
+    from backend.physics.wear.kik_piotrowski import MAX_HALF_WIDTH, band_strips
+    from backend.physics.wear.patch import deposit
+
+    wheel, rail = _arcs(0.300, 0.310, half=0.04)
+    h = hertz(N, 0.5 / 0.46, B_MIN)
+    b = h.semi_axis_b if semi_axis_b is None else semi_axis_b
+    n = 3
+    ones = np.ones((n, 1))
+    ch = {"lateral_wheel": 0.0 * ones, "lateral_rail": 0.0 * ones, "normal_force": N * ones,
+          "semi_axis_a": h.semi_axis_a * ones, "semi_axis_b": b * ones, "penetration": h.approach * ones,
+          "creepage_longitudinal": 2e-3 * ones, "creepage_lateral": 3e-3 * ones, "spin": 0.2 * ones,
+          "force_longitudinal": -8e3 * ones, "force_lateral": -10e3 * ones}
+    ser = ContactSeries.from_channels(ch, axle=1, side="left", speed=np.full(n, 15.0), distance_step=np.full(n, 0.5))
+    ny = 16
+    lc = compute_load_case_wear([ser], {(1, "left"): wheel}, {"left": rail}, "pearce_sherratt",
+                                patch="kik_piotrowski", grid=(12, ny))
+    s_w = arc_length(wheel.lateral, wheel.height)
+    s_r = arc_length(rail.lateral, rail.height)
+    sw0 = float(lateral_to_arclength(wheel.lateral, wheel.height, "wheel", [0.0])[0])
+    sr0 = float(lateral_to_arclength(rail.lateral, rail.height, "rail", [0.0])[0])
+    _u, weight, pos_w, pos_r, _lo, _hi = band_strips(wheel.lateral, wheel.height, s_w, sw0, 1.0, rail.lateral,
+                                                     rail.height, s_r, sr0, -1.0, h.approach, EPS, 2 * b / ny,
+                                                     MAX_HALF_WIDTH, h.semi_axis_a)
+    assert weight.size > (40 if semi_axis_b is None else 1000)
+    for nodes, pos, got in ((s_w, pos_w, lc.wheel_depth_per_m[(1, "left")]),
+                            (s_r, pos_r, lc.rail_depth_per_passage["left"])):
+        ref = np.zeros(nodes.size)
+        for p, w in zip(pos, weight, strict=True):
+            deposit(ref, nodes, p, w)
+        amount = got * node_widths(nodes)
+        amount = amount / amount.sum()
+        assert np.max(np.abs(amount - ref / ref.sum())) <= 1e-12 * np.max(ref / ref.sum())
