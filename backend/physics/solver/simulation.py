@@ -28,6 +28,10 @@ from .profile_contact import TrackAssembly, profile_contact
 
 _CONTACT_CACHE: OrderedDict[str, tuple[ContactSetup, np.ndarray]] = OrderedDict()
 _PROFILE_CACHE: dict[str, Any] = {}
+_LINE_CACHE: OrderedDict[tuple, tuple[LineSamples, Any]] = OrderedDict()
+#: line samples kept (one per load case start and direction: the 16 cases of the main line
+#: both ways; ~6 MB each for a 4.5 km line)
+LINE_CACHE_SIZE = 24
 DEFAULT_MAX_STEP = 2.0e-4
 #: the default step's cap with the implicit creep damping (used below ≈ 17 km/h, where the
 #: excitation is slow): 5 and 10 km/h on the yard line give the criteria within 2 % of the explicit
@@ -145,16 +149,24 @@ def contact_jumps_of(scenario: Scenario, *, cars: int = 1, wheel_profiles=None, 
     return list(getattr(setup, "jumps", ()))
 
 
-def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_kind: str, spectrum: str | None,
-          seed: int, start: float | None = None) -> tuple[LineSamples, Any]:
-    from backend.physics.track import LineFormatError, line_by_name, read_line, synthesize_rails
+def _scenario_line(scenario: Scenario):
+    """The scenario's line (a shipped one by name, or its file), as a ``track.Line``."""
+    from backend.physics.track import LineFormatError, line_by_name, read_line
 
     ls = scenario.line
     try:
-        line = line_by_name(ls.name) if ls.name is not None else read_line(scenario.resolve(ls.file))
+        return line_by_name(ls.name) if ls.name is not None else read_line(scenario.resolve(ls.file))
     except (LineFormatError, KeyError, ValueError, FileNotFoundError, OSError) as exc:
         field = "line.name" if ls.name is not None else "line.file"
         raise ScenarioError(f"{field}: {exc}") from None
+
+
+def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_kind: str, spectrum: str | None,
+          seed: int, start: float | None = None, line=None) -> tuple[LineSamples, Any]:
+    from backend.physics.track import synthesize_rails
+
+    if line is None:
+        line = _scenario_line(scenario)
     before = train_length + 15.0
     after = train_length + 15.0
     start = line.sections[0].start_chainage
@@ -188,7 +200,39 @@ def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_ki
     # wheelset's start (trailing wheelsets meet it faded where they pass the same chainages)
     samples = from_track(line, irr, ds=0.1, before=before, after=after, mirror=mirror,
                          ramp=(s_on, s_on + RAMP_LENGTH))
+    samples.data.flags.writeable = False  # shared through _LINE_CACHE
     return samples, line
+
+
+def _file_digest(path) -> str | None:
+    """SHA-1 of an input file's bytes (None when it cannot be read: ``_line`` reports that)."""
+    try:
+        with open(path, "rb") as fh:
+            return hashlib.sha1(fh.read()).hexdigest()
+    except OSError:
+        return None
+
+
+def _line_cached(scenario: Scenario, train_length: float, mirror: bool, irregularity_kind: str,
+                 spectrum: str | None, seed: int, start: float | None = None) -> tuple[LineSamples, Any]:
+    """:func:`_line`, kept for the runs that follow: every load case of a wear prediction samples
+    the same line and irregularity again at every mileage step (~20 ms and ~6 MB for a 4.5 km
+    line). The key holds everything the samples depend on: the line itself (a ``Line`` compares
+    by value, so an edited line file is a new key), the irregularity's settings and, for a
+    measured irregularity, its file's digest."""
+    line = _scenario_line(scenario)
+    ir = scenario.irregularity
+    key = (line, round(float(train_length), 9), bool(mirror), irregularity_kind, spectrum, int(seed), start,
+           ir.min_wavelength_m, ir.max_wavelength_m, ir.scale,
+           _file_digest(scenario.resolve(ir.file)) if irregularity_kind == "measured" and ir.file else None)
+    if key in _LINE_CACHE:
+        _LINE_CACHE.move_to_end(key)
+        return _LINE_CACHE[key]
+    out = _line(scenario, train_length, mirror, irregularity_kind, spectrum, seed, start, line=line)
+    _LINE_CACHE[key] = out
+    while len(_LINE_CACHE) > LINE_CACHE_SIZE:
+        _LINE_CACHE.popitem(last=False)
+    return out
 
 
 def simulate(
@@ -267,7 +311,8 @@ def simulate(
     model = build_train(params, n_cars, friction=friction, table_index=index)
     lead = model.lead_wheelset_offset()
     tail = model.tail_wheelset_offset()
-    samples, line = _line(scenario, lead - tail, mirror_v, kind, spectrum, seed_v, scenario.line.start_chainage_m)
+    samples, line = _line_cached(scenario, lead - tail, mirror_v, kind, spectrum, seed_v,
+                                 scenario.line.start_chainage_m)
     start = scenario.line.start_chainage_m if scenario.line.start_chainage_m is not None else samples.start
     end = scenario.line.end_chainage_m if scenario.line.end_chainage_m is not None else samples.end
     if start < samples.start or end > samples.end:

@@ -1,0 +1,49 @@
+"""The line samples of ``simulate`` are built once per line, irregularity and start, and rebuilt
+when the line changes (a wear prediction runs the same load cases at every mileage step)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from backend.physics.scenario import load_scenario
+from backend.physics.solver import layout as L
+from backend.physics.solver import simulation as sim
+from backend.physics.track import line_by_name
+from backend.physics.track.formats import write_line_csv
+
+EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "zhou2023-yard.toml"
+
+
+def _scenario(tmp_path, csv_text):
+    (tmp_path / "line.csv").write_text(csv_text)
+    toml = EXAMPLE.read_text().replace('name = "zhou2023-yard"\n\n[profiles]', 'file = "line.csv"\n\n[profiles]', 1)
+    assert 'file = "line.csv"' in toml
+    (tmp_path / "scenario.toml").write_text(toml)
+    return load_scenario(tmp_path / "scenario.toml")
+
+
+def test_samples_are_reused_and_an_edited_line_file_is_sampled_again(tmp_path):
+    csv = write_line_csv(line_by_name("zhou2023-yard"))
+    sc = _scenario(tmp_path, csv)
+    args = (20.0, False, "spectrum", "fra5", 3, 0.0)
+    first, _ = sim._line_cached(sc, *args)
+    again, _ = sim._line_cached(sc, *args)
+    assert again is first
+    assert not first.data.flags.writeable  # shared: nobody may write into it
+    mirrored, _ = sim._line_cached(sc, 20.0, True, "spectrum", "fra5", 3, 0.0)
+    other_seed, _ = sim._line_cached(sc, 20.0, False, "spectrum", "fra5", 4, 0.0)
+    assert mirrored is not first and other_seed is not first
+    assert not np.array_equal(other_seed.data, first.data)
+
+    # the first curve's radius 65 -> 80 m: a new line, new samples with its curvature
+    edited = csv.replace("30,70,curve,65,right", "30,70,curve,80,right")
+    assert edited != csv
+    sc2 = _scenario(tmp_path, edited)
+    after, _ = sim._line_cached(sc2, *args)
+    assert after is not first
+    k = after.data[:, L.L_CURV]
+    assert np.max(np.abs(k)) == pytest.approx(1 / 65.0, rel=1e-9)  # the left R 65 m is unchanged
+    i = int(np.argmin(np.abs(after.s - 50.0)))
+    assert abs(first.data[i, L.L_CURV]) == pytest.approx(1 / 65.0, rel=1e-9)
+    assert abs(k[i]) == pytest.approx(1 / 80.0, rel=1e-9)
