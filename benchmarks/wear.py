@@ -1,14 +1,17 @@
 """Benchmark: wall time of the 90 000 km wear prediction of one car on the main-line example.
 
     .venv/bin/python benchmarks/wear.py [--to-km 90000] [--step-km 10000] [--depth-step-mm 0.1]
-                                        [--workers N] [--both-directions] [--quick]
+                                        [--workers N] [--one-direction] [--quick]
 
 Prints (no assertions; figures are noisy when the machine is shared):
 
-* the full prediction with the dynamics engine (``examples/ding2022-line.toml``, one car,
-  every line curve + the straights, the CLI's default step control: ≤ 10 000 km and ≤ 0.1 mm
-  of depth per step; load cases in ``--workers`` processes, default one per CPU): wall time,
-  mileage steps, simulations run, time per load-case evaluation, their outcomes;
+* the full prediction with the dynamics engine: the example's wear command
+  (``examples/ding2022-line.toml``, one car shuttling on the line, so every curve and the
+  straights both ways: 16 load cases; 150 trains a day, 400 vehicle-km a day), the CLI's default
+  step control (≤ 10 000 km and ≤ 0.1 mm of depth per step), load cases in ``--workers``
+  processes (default one per CPU): wall time, mileage steps, simulations run, time per
+  load-case evaluation, their outcomes. ``--one-direction``: the 8 load cases one way (a car
+  that always runs the same way round, as on a loop line: the wheels of one side hollow);
 * how the wall time scales with the number of load cases (1, 2, 4, all; one mileage step);
 * the accumulation alone (``compute_load_case_wear`` on a 10 000-sample, 8-wheel,
   2-point series) in samples per second.
@@ -19,6 +22,7 @@ Target (issue 8): ≤ 3 min for the 90 000 km prediction of one car on 2 cores.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import time
@@ -43,7 +47,9 @@ def main(argv=None) -> int:
     ap.add_argument("--step-km", type=float, default=10000.0)
     ap.add_argument("--depth-step-mm", type=float, default=0.1, help="0 = fixed steps of --step-km")
     ap.add_argument("--workers", type=int, default=0, help="load-case processes (0: one per available CPU)")
-    ap.add_argument("--both-directions", action="store_true", help="every load case both ways (the example's command)")
+    ap.add_argument("--one-direction", action="store_true",
+                    help="every load case one way only (default: both ways, the example's command)")
+    ap.add_argument("--both-directions", action="store_true", help="the default (kept for scripts)")
     ap.add_argument("--quick", action="store_true", help="skip the full prediction")
     args = ap.parse_args(argv)
 
@@ -61,7 +67,8 @@ def main(argv=None) -> int:
     line = _line(scenario)
     wheel = _profile(scenario.profiles.wheel, scenario, "wheel")
     rail = _profile(scenario.profiles.rail_left, scenario, "rail")
-    mix = mix_from_line(line)
+    # the example command's traffic (docs/studies/ding2022.md): the rails wear too and share the step control
+    mix = mix_from_line(line, both_directions=not args.one_direction, trains_per_day=150.0, vehicle_km_per_day=400.0)
 
     # accumulation alone
     n = 10000
@@ -80,14 +87,22 @@ def main(argv=None) -> int:
     dt = time.perf_counter() - t
     print(f"accumulation (energy, 8x12 grid): {8 * n * 2 / dt:,.0f} contact samples/s ({dt:.2f} s for 8 wheels x {n} x 2)")
 
-    # scaling with the number of load cases (one mileage step)
+    # scaling with the number of load cases (one mileage step: the profiles are new at every step,
+    # so the contact tables are built again; the line samples are kept from step to step)
     state = _state(mix, wheel, rail)
-    for k in (1, 2, 4, len(mix.load_cases)):
+    simulation_load_case_function(scenario, OperatingMix(mix.load_cases[:1], [type(mix.routes[0])(
+        "r", 1.0, {mix.load_cases[0].name: 1.0})]))(state)  # compile / load the kernels
+    for k in sorted({1, 2, 4, 8, len(mix.load_cases)}):
         sub = OperatingMix(mix.load_cases[:k], [type(mix.routes[0])("r", 1.0, {c.name: 1.0 for c in mix.load_cases[:k]})])
-        f = simulation_load_case_function(scenario, sub)
-        t = time.perf_counter()
-        f(state)
-        print(f"load cases {k:2d}: one evaluation {time.perf_counter() - t:6.1f} s")
+        for n_proc in sorted({1, workers if k == len(mix.load_cases) else 1}):
+            f = simulation_load_case_function(scenario, sub, workers=n_proc)
+            f(state)  # the line samples (and, with workers, the processes) as in a step after the first
+            # a wheel 1e-12 m higher: new profiles for the contact tables' cache, as after a step
+            nudged = _state(mix, dataclasses.replace(wheel, height=np.asarray(wheel.height) + 1e-12), rail)
+            t = time.perf_counter()
+            f(nudged)
+            print(f"load cases {k:2d}: one evaluation {time.perf_counter() - t:6.2f} s in {n_proc} process(es)")
+            f.close()
 
     if not args.quick:
         outcomes: dict[str, int] = {}
@@ -95,8 +110,7 @@ def main(argv=None) -> int:
         def on_run(case, res):
             outcomes[res.outcome.status] = outcomes.get(res.outcome.status, 0) + 1
 
-        # the example command's traffic (docs/studies/ding2022.md): the rails wear too and share the step control
-        full = mix_from_line(line, both_directions=args.both_directions, trains_per_day=150.0, vehicle_km_per_day=400.0)
+        full = mix
         state = _state(full, wheel, rail)
         f = simulation_load_case_function(scenario, full, on_run=on_run, workers=workers)
         depth = args.depth_step_mm * 1e-3 if args.depth_step_mm > 0 else None
@@ -109,7 +123,6 @@ def main(argv=None) -> int:
         finally:
             f.close()
         wall = time.perf_counter() - t
-        mix = full
         sd = p.measure_series((1, "left"), "flange_thickness")
         sd_r = p.measure_series((1, "right"), "flange_thickness")
         steps = f"step <= {args.step_km:.0f} km" + (f" and <= {args.depth_step_mm:g} mm" if depth else "")

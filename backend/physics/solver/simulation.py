@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 from collections import OrderedDict
 from dataclasses import replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -149,13 +150,21 @@ def contact_jumps_of(scenario: Scenario, *, cars: int = 1, wheel_profiles=None, 
     return list(getattr(setup, "jumps", ()))
 
 
+@lru_cache(maxsize=8)
+def _shipped_line(name: str):
+    """A shipped line by name (package data: read once; a ``Line`` is frozen)."""
+    from backend.physics.track import line_by_name
+
+    return line_by_name(name)
+
+
 def _scenario_line(scenario: Scenario):
     """The scenario's line (a shipped one by name, or its file), as a ``track.Line``."""
-    from backend.physics.track import LineFormatError, line_by_name, read_line
+    from backend.physics.track import LineFormatError, read_line
 
     ls = scenario.line
     try:
-        return line_by_name(ls.name) if ls.name is not None else read_line(scenario.resolve(ls.file))
+        return _shipped_line(ls.name) if ls.name is not None else read_line(scenario.resolve(ls.file))
     except (LineFormatError, KeyError, ValueError, FileNotFoundError, OSError) as exc:
         field = "line.name" if ls.name is not None else "line.file"
         raise ScenarioError(f"{field}: {exc}") from None

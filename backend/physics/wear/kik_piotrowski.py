@@ -262,47 +262,63 @@ def band_half_widths(wheel, rail, lateral_wheel, lateral_rail, penetration, *, e
 
 
 @njit(cache=True)
+def deposit_band(amount_w, nodes_w, amount_r, nodes_r, total_w, total_r, ring, s_w, s_r, orient_w, orient_r,
+                 lat_w, hei_w, lat_r, hei_r, penetration, epsilon, semi_axis_a, du, work):
+    """Share one point's wheel and rail totals [m²: depth × width] over its KP strips (strip width
+    ``du``); returns (deposited, lost_w, lost_r). ``deposited`` is False where the point has no
+    band (no penetration): the caller spreads it over the Hertz strips instead. ``ring``
+    multiplies the wheel's lost part (2π r); ``work``: :func:`band_work` buffers."""
+    lost_w = 0.0
+    lost_r = 0.0
+    count, _lo, _hi = band_fill(lat_w, hei_w, nodes_w, s_w, orient_w, lat_r, hei_r, nodes_r, s_r, orient_r,
+                                penetration, epsilon, du, MAX_HALF_WIDTH, semi_axis_a, work)
+    weight = work[6]
+    pos_w = work[2]
+    pos_r = work[3]
+    lo_w = work[4]
+    lo_r = work[5]
+    if count < 0:  # a strip finer than the buffers hold: fresh arrays
+        u, weight, pos_w, pos_r, _lo, _hi = band_strips(lat_w, hei_w, nodes_w, s_w, orient_w, lat_r, hei_r,
+                                                        nodes_r, s_r, orient_r, penetration, epsilon, du,
+                                                        MAX_HALF_WIDTH, semi_axis_a)
+        count = u.shape[0]
+        lo_w = np.full(count, -1.0)
+        lo_r = np.full(count, -1.0)
+    if count <= 0:
+        return False, 0.0, 0.0
+    for k in range(count):
+        if total_w > 0.0:
+            lost_w += _deposit_at(amount_w, nodes_w, int(lo_w[k]), pos_w[k], total_w * weight[k]) * ring
+        if total_r > 0.0:
+            lost_r += _deposit_at(amount_r, nodes_r, int(lo_r[k]), pos_r[k], total_r * weight[k])
+    return True, lost_w, lost_r
+
+
+@njit(cache=True)
 def deposit_point(amount_w, nodes_w, amount_r, nodes_r, depth_w, depth_r, y_strip, dy, fw, fr, ring, s_w, s_r,
                   orient_w, orient_r, kp, lat_w, hei_w, lat_r, hei_r, penetration, epsilon, semi_axis_a, work):
     """Deposit one point's strip wear onto the wheel and rail nodes; returns the lost parts.
 
     Hertz (``kp`` False, or no KP band): strip j at ``s + orient · y_j``. KP: the point's
     total (Σ depth·dy, unchanged) shared over the KP strips by their weights, each at its
-    own arc length on either profile. ``ring`` multiplies the wheel's lost part (2π r).
-    ``work``: :func:`band_work` buffers, reused from point to point."""
-    lost_w = 0.0
-    lost_r = 0.0
+    own arc length on either profile (:func:`deposit_band`). ``ring`` multiplies the wheel's
+    lost part (2π r). ``work``: :func:`band_work` buffers, reused from point to point."""
     ny = y_strip.shape[0]
     if kp:
-        du = dy
-        count, _lo, _hi = band_fill(lat_w, hei_w, nodes_w, s_w, orient_w, lat_r, hei_r, nodes_r, s_r, orient_r,
-                                    penetration, epsilon, du, MAX_HALF_WIDTH, semi_axis_a, work)
-        weight = work[6]
-        pos_w = work[2]
-        pos_r = work[3]
-        lo_w = work[4]
-        lo_r = work[5]
-        if count < 0:  # a strip finer than the buffers hold: fresh arrays
-            u, weight, pos_w, pos_r, _lo, _hi = band_strips(lat_w, hei_w, nodes_w, s_w, orient_w, lat_r, hei_r,
-                                                            nodes_r, s_r, orient_r, penetration, epsilon, du,
-                                                            MAX_HALF_WIDTH, semi_axis_a)
-            count = u.shape[0]
-            lo_w = np.full(count, -1.0)
-            lo_r = np.full(count, -1.0)
-        if count > 0:
-            total_w = 0.0
-            total_r = 0.0
-            for j in range(ny):
-                if depth_w[j] > 0.0:
-                    total_w += depth_w[j] * dy * fw
-                if depth_r[j] > 0.0:
-                    total_r += depth_r[j] * dy * fr
-            for k in range(count):
-                if total_w > 0.0:
-                    lost_w += _deposit_at(amount_w, nodes_w, int(lo_w[k]), pos_w[k], total_w * weight[k]) * ring
-                if total_r > 0.0:
-                    lost_r += _deposit_at(amount_r, nodes_r, int(lo_r[k]), pos_r[k], total_r * weight[k])
+        total_w = 0.0
+        total_r = 0.0
+        for j in range(ny):
+            if depth_w[j] > 0.0:
+                total_w += depth_w[j] * dy * fw
+            if depth_r[j] > 0.0:
+                total_r += depth_r[j] * dy * fr
+        done, lost_w, lost_r = deposit_band(amount_w, nodes_w, amount_r, nodes_r, total_w, total_r, ring, s_w, s_r,
+                                            orient_w, orient_r, lat_w, hei_w, lat_r, hei_r, penetration, epsilon,
+                                            semi_axis_a, dy, work)
+        if done:
             return lost_w, lost_r
+    lost_w = 0.0
+    lost_r = 0.0
     for j in range(ny):
         if depth_w[j] > 0.0:
             lost_w += deposit(amount_w, nodes_w, s_w + orient_w * y_strip[j], depth_w[j] * dy * fw) * ring

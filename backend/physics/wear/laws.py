@@ -272,6 +272,24 @@ def pearce_sherratt_kernel(pressure, wear_density, sliding_speed, element_area, 
 
 
 @njit(cache=True)
+def pearce_sherratt_patch_rate(wear_number, params):
+    """Patch mass rate [kg/m] of the Pearce & Sherratt law: ``pearce_sherratt_kernel`` summed over
+    a patch whose Σ wear_density · area is ``wear_number`` (Tγ [N]); params as the kernel's."""
+    if not (wear_number > 0.0):
+        return 0.0
+    rate = _pearce_sherratt_scalar(wear_number, params[0], params[1], params[2], params[3], params[4], params[5])
+    if rate <= 0.0:
+        return 0.0
+    return rate * PS_VOLUME_PER_UNIT * params[6]
+
+
+@njit(cache=True)
+def no_patch_rate(wear_number, params):
+    """Placeholder ``patch_rate`` of the laws that are evaluated element by element."""
+    return 0.0
+
+
+@njit(cache=True)
 def usfd_kernel(pressure, wear_density, sliding_speed, element_area, params):
     """Element mass rate [kg/m³] of the USFD law on the local Tγ/A.
 
@@ -324,9 +342,14 @@ class WearLaw:
     needs_sliding_speed: bool = False
     parameter_names: tuple[str, ...] = field(default=())
     #: the kernel is a law of the patch's total Tγ = Σ wear_density · area and shares its mass in
-    #: proportion to wear_density (Pearce–Sherratt); the energy distribution then needs one
-    #: kernel call per patch instead of the element grid
-    patch_total: bool = False
+    #: proportion to wear_density (Pearce–Sherratt); the energy distribution then needs only
+    #: ``patch_rate(Tγ, params)``, the patch's mass per metre rolled [kg/m], instead of the
+    #: element grid
+    patch_rate: Callable | None = None
+
+    @property
+    def patch_total(self) -> bool:
+        return self.patch_rate is not None
 
     @property
     def density(self) -> float:
@@ -358,7 +381,7 @@ def get_wear_law(name: str, parameters: dict | None = None, density: float = STE
         names = tuple(PearceSherratt1991.PARAMETERS) + ("density", "rolling_speed")
         vec = np.array([p[k] for k in PearceSherratt1991.PARAMETERS] + [density, 0.0])
         return WearLaw(name, pearce_sherratt_kernel, vec, "Pearce & Sherratt 1991; Ding2022 eq. 7", False, names,
-                       patch_total=True)
+                       patch_rate=pearce_sherratt_patch_rate)
     if name == "usfd":
         overrides = dict(parameters or {})
         convention = overrides.pop("convention", "continuous")

@@ -52,8 +52,8 @@ import numpy as np
 from numba import njit
 
 from . import curves
-from .kik_piotrowski import VIRTUAL_PENETRATION_FACTOR, band_work, deposit_point
-from .laws import WearLaw, get_wear_law
+from .kik_piotrowski import VIRTUAL_PENETRATION_FACTOR, band_work, deposit_band, deposit_point
+from .laws import WearLaw, get_wear_law, no_patch_rate
 from .patch import (
     energy_patch_elements,
     fastsim_patch_elements,
@@ -201,7 +201,8 @@ def strip_fractions(nx: int, ny: int) -> np.ndarray:
 def _accumulate_energy(kernel, params, rail_kernel, rail_params, density, rail_density,
                        s_w, s_r, a, b, n_force, tg, xix, xiy, phi, speed, ds, radius,
                        nodes_w, nodes_r, nx, ny, orient_w, orient_r, scale, rail_scale,
-                       kp, lat_w, hei_w, lat_r, hei_r, pen, epsilon, patch_total, fractions, work):
+                       kp, lat_w, hei_w, lat_r, hei_r, pen, epsilon, patch_total, patch_rate, rail_patch_rate,
+                       fractions, work):
     amount_w = np.zeros(nodes_w.shape[0])
     amount_r = np.zeros(nodes_r.shape[0])
     mass_w = 0.0
@@ -209,10 +210,8 @@ def _accumulate_energy(kernel, params, rail_kernel, rail_params, density, rail_d
     mass_r = 0.0
     lost_w = 0.0
     lost_r = 0.0
-    # patch-total laws (both): one kernel call on the patch's Tγ, its mass shared by the strips'
-    # fixed load fractions; the buffers below are reused from point to point
-    one = np.ones(1)
-    tg_one = np.zeros(1)
+    # patch-total laws (both): the patch's mass from its Tγ, shared by the strips' fixed load
+    # fractions; the buffers below are reused from point to point
     y_fast = np.zeros(ny)
     depth_w_fast = np.zeros(ny)
     depth_r_fast = np.zeros(ny)
@@ -225,22 +224,32 @@ def _accumulate_energy(kernel, params, rail_kernel, rail_params, density, rail_d
         for c in range(k):
             if not (n_force[i, c] > 0.0) or not (a[i, c] > 0.0) or not (b[i, c] > 0.0):
                 continue
+            r = radius[i, c]
+            fw = scale * ds[i] / (2.0 * np.pi * r)
+            fr = rail_scale * ds[i]
             if patch_total:
-                if not (tg[i, c] > 0.0):
-                    continue
-                tg_one[0] = tg[i, c]
-                m_w = kernel(one, tg_one, one, one, params)[0]  # Σ over the patch [kg/m]
-                m_r = rail_kernel(one, tg_one, one, one, rail_params)[0]
+                m_w = patch_rate(tg[i, c], params)  # Σ over the patch [kg/m]
+                m_r = rail_patch_rate(tg[i, c], rail_params)
                 if not (m_w > 0.0) and not (m_r > 0.0):
                     continue
+                mass_w += scale * m_w * ds[i]
+                ring_w += scale * m_w * ds[i] / (2.0 * np.pi * r)
+                mass_r += rail_scale * m_r * ds[i]
                 dy = 2.0 * b[i, c] / ny
-                for j in range(ny):
-                    y_fast[j] = -b[i, c] + (j + 0.5) * dy
-                    depth_w_fast[j] = m_w / density * fractions[j] / dy
-                    depth_r_fast[j] = m_r / rail_density * fractions[j] / dy
-                y_strip = y_fast
-                depth_w = depth_w_fast
-                depth_r = depth_r_fast
+                done = False
+                if kp:
+                    done, lw, lr = deposit_band(amount_w, nodes_w, amount_r, nodes_r, m_w / density * fw,
+                                                m_r / rail_density * fr, 2.0 * np.pi * r, s_w[i, c], s_r[i, c],
+                                                orient_w, orient_r, lat_w, hei_w, lat_r, hei_r, pen[i, c], epsilon,
+                                                a[i, c], dy, work)
+                if not done:  # Hertz strips, with the fixed load fractions of the element grid
+                    for j in range(ny):
+                        y_fast[j] = -b[i, c] + (j + 0.5) * dy
+                        depth_w_fast[j] = m_w / density * fractions[j] / dy
+                        depth_r_fast[j] = m_r / rail_density * fractions[j] / dy
+                    lw, lr = deposit_point(amount_w, nodes_w, amount_r, nodes_r, depth_w_fast, depth_r_fast, y_fast,
+                                           dy, fw, fr, 2.0 * np.pi * r, s_w[i, c], s_r[i, c], orient_w, orient_r,
+                                           False, lat_w, hei_w, lat_r, hei_r, pen[i, c], epsilon, a[i, c], work)
             else:
                 y_strip, dy, dx, shape, dens, slide = energy_patch_elements(
                     a[i, c], b[i, c], tg[i, c], xix[i, c], xiy[i, c], phi[i, c], speed[i], nx, ny)
@@ -249,15 +258,12 @@ def _accumulate_energy(kernel, params, rail_kernel, rail_params, density, rail_d
                 depth_w, m_w = strip_depths(kernel, params, pressure, dens, slide, dx, dy, nx, ny, density)
                 depth_r, m_r = strip_depths(rail_kernel, rail_params, pressure, dens, slide, dx, dy, nx, ny,
                                             rail_density)
-            r = radius[i, c]
-            fw = scale * ds[i] / (2.0 * np.pi * r)
-            fr = rail_scale * ds[i]
-            mass_w += scale * m_w * ds[i]
-            ring_w += scale * m_w * ds[i] / (2.0 * np.pi * r)
-            mass_r += rail_scale * m_r * ds[i]
-            lw, lr = deposit_point(amount_w, nodes_w, amount_r, nodes_r, depth_w, depth_r, y_strip, dy, fw, fr,
-                                   2.0 * np.pi * r, s_w[i, c], s_r[i, c], orient_w, orient_r, kp, lat_w, hei_w,
-                                   lat_r, hei_r, pen[i, c], epsilon, a[i, c], work)
+                mass_w += scale * m_w * ds[i]
+                ring_w += scale * m_w * ds[i] / (2.0 * np.pi * r)
+                mass_r += rail_scale * m_r * ds[i]
+                lw, lr = deposit_point(amount_w, nodes_w, amount_r, nodes_r, depth_w, depth_r, y_strip, dy, fw, fr,
+                                       2.0 * np.pi * r, s_w[i, c], s_r[i, c], orient_w, orient_r, kp, lat_w, hei_w,
+                                       lat_r, hei_r, pen[i, c], epsilon, a[i, c], work)
             lost_w += lw
             lost_r += lr
     return amount_w, amount_r, mass_w, ring_w, mass_r, lost_w, lost_r
@@ -383,7 +389,8 @@ def compute_load_case_wear(
                 ser.speed, ser.distance_step, np.ascontiguousarray(radius), nodes_w, nodes_r, nx, ny,
                 float(orientation_wheel), float(orientation_rail), float(scale), float(rail_scale),
                 kp, lat_w, hei_w, lat_r, hei_r, pen, VIRTUAL_PENETRATION_FACTOR,
-                law_w.patch_total and law_r.patch_total, fractions, work)
+                law_w.patch_total and law_r.patch_total, law_w.patch_rate or no_patch_rate,
+                law_r.patch_rate or no_patch_rate, fractions, work)
         else:
             aw, ar, mw, rw, mr, lw, lr = _accumulate_fastsim(
                 ser, law_w, law_r, s_w, s_r, radius, nodes_w, nodes_r, nx, ny, orientation_wheel,

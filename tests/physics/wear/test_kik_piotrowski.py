@@ -150,7 +150,7 @@ def test_patch_total_law_gives_the_element_grid_result(s1002, rail60, force_fact
         ser.channels[name] = ser.channels[name] * force_factor
     law = get_wear_law("pearce_sherratt")
     assert law.patch_total
-    element_law = replace(law, patch_total=False)
+    element_law = replace(law, patch_rate=None)
     for patch in ("hertz", "kik_piotrowski"):
         fast = compute_load_case_wear([ser], {(1, "left"): s1002}, {"left": rail60}, law, patch=patch)
         grid = compute_load_case_wear([ser], {(1, "left"): s1002}, {"left": rail60}, element_law, patch=patch)
