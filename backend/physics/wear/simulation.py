@@ -192,6 +192,13 @@ def _case_wear(scenario, case, wheels_of, site_rails, n_axles, cars, irregularit
     return lc, res
 
 
+def _expected_run_time(case: LoadCase) -> float:
+    """Simulated time of a load case's run [s] (its chainage range at its speed; 0 when unknown)."""
+    if case.start_chainage_m is None or case.end_chainage_m is None or not case.speed_kmh:
+        return 0.0
+    return (case.end_chainage_m - case.start_chainage_m) / (case.speed_kmh / 3.6)
+
+
 def _case_wear_in_worker(args):
     lc, res = _case_wear(*args)
     return lc, RunInfo(res.outcome, dict(res.summary))
@@ -265,11 +272,16 @@ def simulation_load_case_function(scenario, mix: OperatingMix, *, law: str = "pe
             ex = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"))
             pool["executor"] = ex
             pool["finalizer"] = weakref.finalize(load_case_wear, ex.shutdown, wait=False, cancel_futures=True)
-        futures = [(case, pool["executor"].submit(_case_wear_in_worker, _args(state, case))) for case in mix.load_cases]
-        for case, fut in futures:
+        # longest runs first (simulated time ≈ range / speed), so no worker is left with a long
+        # case at the end of an evaluation; the result keeps the mix's order
+        futures = {case.name: pool["executor"].submit(_case_wear_in_worker, _args(state, case))
+                   for case in sorted(mix.load_cases, key=_expected_run_time, reverse=True)}
+        for case in mix.load_cases:
             try:
-                lc, info = fut.result()
+                lc, info = futures[case.name].result()
             except ValueError as exc:
+                for fut in futures.values():
+                    fut.cancel()
                 raise _failed(case, exc) from exc
             if on_run is not None:
                 on_run(case, info)
