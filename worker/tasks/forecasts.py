@@ -113,15 +113,16 @@ def _start_wheel(session: Any, fc: WearForecast, row: Any, scenario: Any, prof: 
 
 
 def _limits(session: Any, fc: WearForecast) -> Any:
-    """The forecast's limits: its fleet's limit set (the one its measurements are checked against),
-    else the default (EN 15313, 330-760 mm wheels, LIM air gap 8-12 mm)."""
-    from backend.fleet.models import Fleet
-    from backend.fleet.service import fleet_limit_set
-    from backend.physics.profiles.limits import DEFAULT_LIMIT_SET
+    """The forecast's limits: the snapshot taken when it was requested (``schedule.limits_snapshot``:
+    its fleet's limit set, else the default EN 15313, 330-760 mm wheels, LIM air gap 8-12 mm). A
+    forecast stored before the snapshot existed takes its fleet's set as it is now."""
     from backend.physics.wear.mileage import WheelLimits
+    from worker.tasks.schedule import limits_snapshot
 
-    fleet = session.get(Fleet, fc.fleet_id) if fc.fleet_id is not None else None
-    return WheelLimits.from_limit_set(fleet_limit_set(fleet) if fleet is not None else DEFAULT_LIMIT_SET)
+    snapshot = (fc.params or {}).get("limits_mm")
+    if snapshot is None:
+        snapshot = limits_snapshot(session, fc.fleet_id)["limits_mm"]
+    return WheelLimits.from_mm(snapshot)
 
 
 def _traffic(cfg: dict[str, Any], params: dict[str, Any], km_per_day: float | None) -> dict[str, Any]:

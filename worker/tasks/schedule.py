@@ -56,6 +56,25 @@ def _wheel_key(session: Any, wheel_id: int) -> str:
     return f"axle1_{side}"
 
 
+#: params a forecast is given at submission, not copied into a re-prediction (which takes its own)
+SUBMISSION_KEYS = ("wheel_key", "trigger", "limit_set", "limits_mm")
+
+
+def limits_snapshot(session: Any, fleet_id: int | None) -> dict[str, Any]:
+    """The limits a forecast is requested under, kept in its params: the name of its fleet's limit
+    set (the one its measurements are checked against; the default EN 15313 set without a fleet)
+    and its values in mm. The forecast is judged against them however long it waits in the queue,
+    and a later edit of the set does not change a stored forecast's basis."""
+    from backend.fleet.models import Fleet
+    from backend.fleet.service import fleet_limit_set
+    from backend.physics.profiles.limits import DEFAULT_LIMIT_SET
+    from backend.physics.wear.mileage import WheelLimits
+
+    fleet = session.get(Fleet, fleet_id) if fleet_id is not None else None
+    limit_set = fleet_limit_set(fleet) if fleet is not None else DEFAULT_LIMIT_SET
+    return {"limit_set": limit_set.name, "limits_mm": WheelLimits.from_limit_set(limit_set).to_mm()}
+
+
 def submit_forecast(session: Any, celery: Any, *, scenario_id: int, params: dict[str, Any], fleet_id: int | None,
                     wheel_id: int | None, measurement_id: int | None, trigger: str, created_by: str,
                     km_per_day: float | None = None) -> Any:
@@ -66,6 +85,7 @@ def submit_forecast(session: Any, celery: Any, *, scenario_id: int, params: dict
     p = dict(params)
     if wheel_id is not None:
         p["wheel_key"] = _wheel_key(session, wheel_id)
+    p.update(limits_snapshot(session, fleet_id))
     session.add(WearForecast(job_id=job.id, scenario_id=scenario_id, fleet_id=fleet_id, wheel_id=wheel_id,
                              measurement_id=measurement_id, params=p, trigger=trigger, created_by=created_by,
                              km_per_day=km_per_day if km_per_day is not None else p.get("km_per_day"),
@@ -94,7 +114,7 @@ def _reforecast(session: Any, celery: Any, wheel_id: int, trigger: str) -> str |
                                       .order_by(WearForecast.id.desc()).limit(1))
     if template is None or template.scenario_id is None:
         return None
-    params = {k: v for k, v in (template.params or {}).items() if k not in ("wheel_key", "trigger")}
+    params = {k: v for k, v in (template.params or {}).items() if k not in SUBMISSION_KEYS}
     job = submit_forecast(session, celery, scenario_id=template.scenario_id, params=params, fleet_id=fleet_id,
                           wheel_id=wheel_id, measurement_id=m.id, trigger=trigger, created_by="schedule",
                           km_per_day=template.km_per_day)

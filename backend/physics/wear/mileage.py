@@ -28,7 +28,7 @@ wheels of every axle); rails ``(site, side)``.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -211,6 +211,21 @@ class WheelLimits:
                    flange_thickness_max=bound("flange_thickness_mm", "maximum"),
                    flange_height_max=bound("flange_height_mm", "maximum"), qr_min=bound("qr_mm", "minimum"),
                    diameter_min=bound("diameter_mm", "minimum"), lim_air_gap_min=bound("lim_air_gap_mm", "minimum"))
+
+    def to_mm(self) -> dict:
+        """Every limit in mm (None: not forecast): the snapshot a service forecast keeps of the
+        limits it was requested under (:meth:`from_mm` reads it back)."""
+        return {f.name: (None if getattr(self, f.name) is None else getattr(self, f.name) * 1000.0)
+                for f in fields(self)}
+
+    @classmethod
+    def from_mm(cls, values: Mapping) -> WheelLimits:
+        """The limits of a :meth:`to_mm` snapshot (mm); a key it lacks keeps its default."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"limits_mm: unknown limit(s) {unknown}; known: {sorted(known)}")
+        return cls(**{k: (None if v is None else float(v) / 1000.0) for k, v in values.items()})
 
     def forecast_mm(self) -> dict:
         """The limit of each forecast measure [mm]: the bound a wearing wheel crosses."""
