@@ -84,7 +84,8 @@ def line_sections(scenario: Any) -> tuple[str, list[Any]]:
 
 def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any,
                    contact_jumps: dict[str, list[dict[str, Any]]] | None = None) -> list[SpeedDecision]:
-    """Criteria rows and one decision per (section, state); returns the decisions that changed.
+    """Criteria rows and one decision per (section, state); returns the decisions that changed (new,
+    another safe speed, or gained / lost a contact jump: ``_validity_flipped``).
 
     ``contact_jumps``: per state the tread-to-flange jumps of its contact tables
     (``backend.physics.assessment.sweep.state_contact_jumps``), stored in the sweep's result and
@@ -125,7 +126,9 @@ def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any,
                     SpeedDecision.current.is_(True),
                 )
             )
-            is_change = previous is None or previous.safe_speed_kmh != safe
+            jumps = None if contact_jumps is None or state not in contact_jumps else len(contact_jumps[state])
+            is_change = previous is None or previous.safe_speed_kmh != safe or _validity_flipped(previous.contact_jumps,
+                                                                                               jumps)
             if previous is not None:
                 previous.current = False
             row = SpeedDecision(
@@ -141,8 +144,7 @@ def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any,
                 posted_exceeds_safe=bool(posted is not None and (safe is None or posted > safe + 1e-9)),
                 governing_criterion=d.get("governing_criterion"),
                 location=_clean(d.get("location") or {}),
-                contact_jumps=None if contact_jumps is None or state not in contact_jumps
-                else len(contact_jumps[state]),
+                contact_jumps=jumps,
                 current=True,
                 changed=is_change and previous is not None,
             )
@@ -155,6 +157,14 @@ def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any,
     sweep.result = _clean(doc if contact_jumps is None else {**doc, "contact_jumps": contact_jumps})
     session.flush()
     return changed
+
+
+def _validity_flipped(before: int | None, now: int | None) -> bool:
+    """A decision at the same safe speed still changes when its state's contact tables gain or lose
+    a tread-to-flange jump: with one the decision is not a finding (a conformal pair outside the
+    Hertz point contact), without one it is. A count that stays above zero, or a state that was or
+    is not checked (None), is no change."""
+    return before is not None and now is not None and (before > 0) != (now > 0)
 
 
 def _num(v: Any) -> float | None:

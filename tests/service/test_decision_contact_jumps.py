@@ -45,3 +45,37 @@ def test_decisions_carry_the_states_contact_jumps(db_session):
     # the check could not run (or an evaluator stack): not checked, null on every row
     sweep, rows = _decide(db_session, None)
     assert set(rows.values()) == {None} and "contact_jumps" not in sweep.result
+
+
+def test_a_decision_that_gains_or_loses_a_jump_is_a_change(db_session):
+    """Same safe speed, but the state's tables now jump from tread to flange (the decision is no
+    longer a finding), or no longer do: the decision is marked changed and returned, so the
+    decision webhook fires. A jump count that stays above zero, or an unchecked state, is no change."""
+    from backend.physics.scenario import scenario_from_dict
+
+    jump = {"y_mm": 6.1, "from_lateral_mm": 59.3, "to_lateral_mm": 35.2, "angle_turn_rad": 0.8}
+    scenario = scenario_from_dict({"line": {"name": "zhou2023-yard", "start_chainage_m": 25.0,
+                                            "end_chainage_m": 35.0}, "speed": {"constant_kmh": 10.0}})
+    state = f"predicted-{uuid.uuid4().hex[:6]}"  # a state of its own: no earlier test's rows
+
+    def decide(jumps):
+        sweep = Sweep(job_id=str(uuid.uuid4()), line_name="zhou2023-yard", speeds_kmh=[10.0], states=[state],
+                      seeds=[0], status="running")
+        db_session.add(sweep)
+        db_session.flush()
+        changed = write_decision(db_session, sweep, scenario, _Result({state: 15.0}),
+                                 contact_jumps=None if jumps is None else {state: jumps})
+        db_session.flush()
+        rows = db_session.query(SpeedDecision).filter(SpeedDecision.sweep_id == sweep.id).all()
+        return {r.section_position for r in changed}, {r.section_position: r.changed for r in rows}
+
+    first, marks = decide([])
+    assert first and not any(marks.values())  # new decisions: returned, not "changed" (nothing before)
+    positions = set(marks)
+    assert decide([]) == (set(), dict.fromkeys(positions, False))  # same speed, still no jump
+    assert decide([jump]) == (positions, dict.fromkeys(positions, True))  # gains a jump
+    assert decide([jump, jump]) == (set(), dict.fromkeys(positions, False))  # still jumps
+    assert decide(None) == (set(), dict.fromkeys(positions, False))  # not checked
+    assert decide([]) == (set(), dict.fromkeys(positions, False))  # unchecked before: no known flip
+    assert decide([jump]) == (positions, dict.fromkeys(positions, True))
+    assert decide([]) == (positions, dict.fromkeys(positions, True))  # loses it

@@ -212,7 +212,8 @@ def notify_decision_changes(task: Any, sweep_id: int, decision_ids: list[int]) -
         payload = {"event": "decision.changed", "sweep_id": sweep_id, "line": sweep.line_name if sweep else None,
                    "decisions": [{"id": r.id, "section_position": r.section_position, "state": r.state,
                                   "safe_speed_kmh": r.safe_speed_kmh, "posted_speed_kmh": r.posted_speed_kmh,
-                                  "posted_exceeds_safe": r.posted_exceeds_safe} for r in rows if r is not None]}
+                                  "posted_exceeds_safe": r.posted_exceeds_safe, "contact_jumps": r.contact_jumps}
+                                 for r in rows if r is not None]}
         fleet = (sweep.overrides or {}).get("fleet_id") if sweep else None
         ids = _deliveries(session, [fleet] if fleet else None, "decision.changed", f"sweep:{sweep_id}", payload)
     _send_deliveries(task, ids)
