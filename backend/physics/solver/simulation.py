@@ -33,6 +33,8 @@ _LINE_CACHE: OrderedDict[tuple, tuple[LineSamples, Any]] = OrderedDict()
 #: line samples kept (one per load case start and direction: the 16 cases of the main line
 #: both ways; ~6 MB each for a 4.5 km line)
 LINE_CACHE_SIZE = 24
+#: and at most this many bytes of them (a long line's samples are ~1.3 MB per km)
+LINE_CACHE_BYTES = 256 * 2**20
 DEFAULT_MAX_STEP = 2.0e-4
 #: the default step's cap with the implicit creep damping (used below ≈ 17 km/h, where the
 #: excitation is slow): 5 and 10 km/h on the yard line give the criteria within 2 % of the explicit
@@ -178,7 +180,7 @@ def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_ki
         line = _scenario_line(scenario)
     before = train_length + 15.0
     after = train_length + 15.0
-    start = line.sections[0].start_chainage
+    line_start = line.sections[0].start_chainage
     end = line.sections[-1].end_chainage
     irr = None
     ir = scenario.irregularity
@@ -189,8 +191,8 @@ def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_ki
 
             lo, hi = VALIDITY_BAND_M[spectrum]
             band = (ir.min_wavelength_m or lo, ir.max_wavelength_m or hi)
-        irr = synthesize_rails(spectrum, length=end - start + before + after, spacing=0.25, seed=seed,
-                               start_chainage=start - before, band_m=band)
+        irr = synthesize_rails(spectrum, length=end - line_start + before + after, spacing=0.25, seed=seed,
+                               start_chainage=line_start - before, band_m=band)
         if ir.scale != 1.0:
             irr = replace(irr, table=irr.table * ir.scale)
     elif irregularity_kind == "measured":
@@ -204,7 +206,7 @@ def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_ki
             raise ScenarioError(f"irregularity.file: {exc}") from None
         if ir.scale != 1.0:
             irr = replace(irr, table=irr.table * ir.scale)
-    s_on = start if start is not None else line.sections[0].start_chainage
+    s_on = start if start is not None else line_start
     # the train starts on smooth rails: the irregularity fades in over the 10 m ahead of the leading
     # wheelset's start (trailing wheelsets meet it faded where they pass the same chainages)
     samples = from_track(line, irr, ds=0.1, before=before, after=after, mirror=mirror,
@@ -239,7 +241,8 @@ def _line_cached(scenario: Scenario, train_length: float, mirror: bool, irregula
         return _LINE_CACHE[key]
     out = _line(scenario, train_length, mirror, irregularity_kind, spectrum, seed, start, line=line)
     _LINE_CACHE[key] = out
-    while len(_LINE_CACHE) > LINE_CACHE_SIZE:
+    while len(_LINE_CACHE) > 1 and (len(_LINE_CACHE) > LINE_CACHE_SIZE or sum(
+            v[0].data.nbytes for v in _LINE_CACHE.values()) > LINE_CACHE_BYTES):
         _LINE_CACHE.popitem(last=False)
     return out
 

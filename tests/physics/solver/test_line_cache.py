@@ -47,3 +47,20 @@ def test_samples_are_reused_and_an_edited_line_file_is_sampled_again(tmp_path):
     i = int(np.argmin(np.abs(after.s - 50.0)))
     assert abs(first.data[i, L.L_CURV]) == pytest.approx(1 / 65.0, rel=1e-9)
     assert abs(k[i]) == pytest.approx(1 / 80.0, rel=1e-9)
+
+
+def test_the_irregularity_fades_in_at_the_runs_own_start(tmp_path):
+    """The train starts from its static state on smooth rails: the irregularity fades in over the
+    10 m ahead of the leading wheelset's start (``RAMP_LENGTH``), also for a run that starts
+    mid-line (every wear load case). Zero before the start, half way at 5 m, full from 10 m."""
+    sc = _scenario(tmp_path, write_line_csv(line_by_name("zhou2023-yard")))
+    full, _ = sim._line_cached(sc, 20.0, False, "spectrum", "fra5", 3, None)
+    mid, _ = sim._line_cached(sc, 20.0, False, "spectrum", "fra5", 3, 50.0)
+    cols = [L.L_Y_LEFT, L.L_Z_LEFT, L.L_Y_RIGHT, L.L_Z_RIGHT]
+    s = full.s
+    assert np.max(np.abs(full.data[(s > 12.0) & (s < 48.0)][:, cols])) > 0  # the line start's run: full here
+    assert np.all(mid.data[s < 50.0][:, cols] == 0.0)
+    i = int(np.argmin(np.abs(s - 55.0)))
+    assert mid.data[i, cols] == pytest.approx(0.5 * full.data[i, cols], rel=1e-9, abs=1e-15)
+    after = s >= 60.0
+    assert np.array_equal(mid.data[after][:, cols], full.data[after][:, cols])
