@@ -210,8 +210,9 @@ def band_fill(lat_w, hei_w, s_nodes_w, s_w, orient_w, lat_r, hei_r, s_nodes_r, s
 
 @njit(cache=True)
 def _deposit_at(amount, nodes_s, lo, position, quantity):
-    """``deposit`` with the node interval already known (``lo`` ≥ 0), else by search."""
-    if lo < 0:
+    """``deposit`` with the node interval already known (``lo`` ≥ 0 and holding ``position``),
+    else by search."""
+    if lo < 0 or lo + 1 >= nodes_s.shape[0] or not (nodes_s[lo] <= position <= nodes_s[lo + 1]):
         return deposit(amount, nodes_s, position, quantity)
     span = nodes_s[lo + 1] - nodes_s[lo]
     t = (position - nodes_s[lo]) / span if span > 0.0 else 0.0

@@ -344,7 +344,7 @@ class WearLaw:
     #: the kernel is a law of the patch's total Tγ = Σ wear_density · area and shares its mass in
     #: proportion to wear_density (Pearce–Sherratt); the energy distribution then needs only
     #: ``patch_rate(Tγ, params)``, the patch's mass per metre rolled [kg/m], instead of the
-    #: element grid
+    #: element grid (a law made with another kernel must set its own patch_rate, or None)
     patch_rate: Callable | None = None
 
     @property

@@ -193,10 +193,13 @@ def _case_wear(scenario, case, wheels_of, site_rails, n_axles, cars, irregularit
 
 
 def _expected_run_time(case: LoadCase) -> float:
-    """Simulated time of a load case's run [s] (its chainage range at its speed; 0 when unknown)."""
-    if case.start_chainage_m is None or case.end_chainage_m is None or not case.speed_kmh:
-        return 0.0
-    return (case.end_chainage_m - case.start_chainage_m) / (case.speed_kmh / 3.6)
+    """Simulated time of a load case's run [s]: its chainage range, else the length it stands for
+    (a run of the scenario's whole range), at its speed (50 km/h when the scenario's)."""
+    if case.start_chainage_m is not None and case.end_chainage_m is not None:
+        length = case.end_chainage_m - case.start_chainage_m
+    else:
+        length = case.length_m
+    return length / ((case.speed_kmh or 50.0) / 3.6)
 
 
 def _case_wear_in_worker(args):
