@@ -127,8 +127,8 @@ def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any,
                 )
             )
             jumps = None if contact_jumps is None or state not in contact_jumps else len(contact_jumps[state])
-            is_change = previous is None or previous.safe_speed_kmh != safe or _validity_flipped(previous.contact_jumps,
-                                                                                               jumps)
+            is_change = previous is None or previous.safe_speed_kmh != safe or (
+                jumps is not None and _validity_flipped(_last_checked_jumps(session, previous), jumps))
             if previous is not None:
                 previous.current = False
             row = SpeedDecision(
@@ -159,11 +159,28 @@ def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any,
     return changed
 
 
+def _last_checked_jumps(session: Session, previous: SpeedDecision) -> int | None:
+    """The contact-jump count of the latest decision of ``previous``'s section and state whose
+    tables were checked (``previous`` itself unless an unchecked sweep came after it)."""
+    if previous.contact_jumps is not None:
+        return int(previous.contact_jumps)
+    value = session.scalar(
+        select(SpeedDecision.contact_jumps).where(
+            SpeedDecision.line_name == previous.line_name,
+            SpeedDecision.section_position == previous.section_position,
+            SpeedDecision.state == previous.state,
+            SpeedDecision.contact_jumps.is_not(None),
+        ).order_by(SpeedDecision.id.desc()).limit(1)
+    )
+    return None if value is None else int(value)
+
+
 def _validity_flipped(before: int | None, now: int | None) -> bool:
     """A decision at the same safe speed still changes when its state's contact tables gain or lose
     a tread-to-flange jump: with one the decision is not a finding (a conformal pair outside the
-    Hertz point contact), without one it is. A count that stays above zero, or a state that was or
-    is not checked (None), is no change."""
+    Hertz point contact), without one it is. A count that stays above zero, or a state that has not
+    been checked (None), is no change; an unchecked sweep in between is looked through
+    (``_last_checked_jumps``)."""
     return before is not None and now is not None and (before > 0) != (now > 0)
 
 

@@ -50,7 +50,8 @@ def test_decisions_carry_the_states_contact_jumps(db_session):
 def test_a_decision_that_gains_or_loses_a_jump_is_a_change(db_session):
     """Same safe speed, but the state's tables now jump from tread to flange (the decision is no
     longer a finding), or no longer do: the decision is marked changed and returned, so the
-    decision webhook fires. A jump count that stays above zero, or an unchecked state, is no change."""
+    decision webhook fires. A jump count that stays above zero, or an unchecked state, is no change;
+    a flip across an unchecked sweep is one."""
     from backend.physics.scenario import scenario_from_dict
 
     jump = {"y_mm": 6.1, "from_lateral_mm": 59.3, "to_lateral_mm": 35.2, "angle_turn_rad": 0.8}
@@ -76,6 +77,7 @@ def test_a_decision_that_gains_or_loses_a_jump_is_a_change(db_session):
     assert decide([jump]) == (positions, dict.fromkeys(positions, True))  # gains a jump
     assert decide([jump, jump]) == (set(), dict.fromkeys(positions, False))  # still jumps
     assert decide(None) == (set(), dict.fromkeys(positions, False))  # not checked
-    assert decide([]) == (set(), dict.fromkeys(positions, False))  # unchecked before: no known flip
+    assert decide([]) == (positions, dict.fromkeys(positions, True))  # loses it (the unchecked one looked through)
+    assert decide(None) == (set(), dict.fromkeys(positions, False))
+    assert decide([]) == (set(), dict.fromkeys(positions, False))  # last checked: none either
     assert decide([jump]) == (positions, dict.fromkeys(positions, True))
-    assert decide([]) == (positions, dict.fromkeys(positions, True))  # loses it
