@@ -81,3 +81,11 @@ def test_snapshot_round_trip_and_unknown_keys():
         assert back[key] == (None if value is None else pytest.approx(value, rel=1e-12))
     with pytest.raises(ValueError, match="unknown limit"):
         WheelLimits.from_mm({"flange_thickness_minimum": 26.0})
+
+
+def test_a_snapshot_with_a_limit_this_version_does_not_know_still_runs(db_session):
+    fc = WearForecast(job_id=str(uuid.uuid4()), params={"limits_mm": {"flange_thickness_min": 26.5,
+                                                                      "rim_thickness_min": 23.0}})
+    assert _limits(db_session, fc).flange_thickness_min == pytest.approx(0.0265, rel=1e-12)
+    with pytest.raises(ValueError, match="rim_thickness_min"):
+        WheelLimits.from_mm(fc.params["limits_mm"])

@@ -122,7 +122,10 @@ def _limits(session: Any, fc: WearForecast) -> Any:
     snapshot = (fc.params or {}).get("limits_mm")
     if snapshot is None:
         snapshot = limits_snapshot(session, fc.fleet_id)["limits_mm"]
-    return WheelLimits.from_mm(snapshot)
+    unknown = sorted(set(snapshot) - set(WheelLimits().to_mm()))
+    if unknown:
+        log.warning("forecast %s: limits_mm %s not known to this version, left out", fc.id, unknown)
+    return WheelLimits.from_mm(snapshot, strict=False)
 
 
 def _traffic(cfg: dict[str, Any], params: dict[str, Any], km_per_day: float | None) -> dict[str, Any]:

@@ -219,13 +219,15 @@ class WheelLimits:
                 for f in fields(self)}
 
     @classmethod
-    def from_mm(cls, values: Mapping) -> WheelLimits:
-        """The limits of a :meth:`to_mm` snapshot (mm); a key it lacks keeps its default."""
+    def from_mm(cls, values: Mapping, *, strict: bool = True) -> WheelLimits:
+        """The limits of a :meth:`to_mm` snapshot (mm); a key it lacks keeps its default. A key it
+        does not know raises, or with ``strict=False`` is left out (a snapshot stored by another
+        version of the model)."""
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(values) - known)
-        if unknown:
+        if unknown and strict:
             raise ValueError(f"limits_mm: unknown limit(s) {unknown}; known: {sorted(known)}")
-        return cls(**{k: (None if v is None else float(v) / 1000.0) for k, v in values.items()})
+        return cls(**{k: (None if v is None else float(v) / 1000.0) for k, v in values.items() if k in known})
 
     def forecast_mm(self) -> dict:
         """The limit of each forecast measure [mm]: the bound a wearing wheel crosses."""
