@@ -47,9 +47,10 @@ def main(argv=None) -> int:
     ap.add_argument("--step-km", type=float, default=10000.0)
     ap.add_argument("--depth-step-mm", type=float, default=0.1, help="0 = fixed steps of --step-km")
     ap.add_argument("--workers", type=int, default=0, help="load-case processes (0: one per available CPU)")
-    ap.add_argument("--one-direction", action="store_true",
-                    help="every load case one way only (default: both ways, the example's command)")
-    ap.add_argument("--both-directions", action="store_true", help="the default (kept for scripts)")
+    direction = ap.add_mutually_exclusive_group()
+    direction.add_argument("--one-direction", action="store_true",
+                           help="every load case one way only (default: both ways, the example's command)")
+    direction.add_argument("--both-directions", action="store_true", help="the default (kept for scripts)")
     ap.add_argument("--quick", action="store_true", help="skip the full prediction")
     args = ap.parse_args(argv)
 
