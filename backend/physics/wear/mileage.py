@@ -41,14 +41,19 @@ DEFAULT_REPORT_KM = (30000.0, 60000.0, 90000.0)
 
 # Version of the wear model's results, stored with every prediction (``to_dict``) so that a
 # forecast kept for years says which model made it. Raise it when a change moves results.
-WEAR_MODEL_VERSION = 2
+WEAR_MODEL_VERSION = 3
 WEAR_MODEL_HISTORY = {
     1: "before 2026-12-12 (commits before 0d03ce0 and d8969a0): Ding2022 eq. 7 read as micrograms per metre "
        "rolled, about 24.5 times less wear than the current reading; in reverse runs each wheel's rail wear was "
        "put on the opposite rail. Its wear depths, mileages to limit and rail wear are not comparable with "
        "version 2: re-run the forecast.",
     2: "from 2026-12-12: eq. 7 as worn profile area per km rolled (mm^2/km, D in mm; pi f mm^3 of wheel per km), "
-       "each wheel on its own side's rail in both directions, step control on the smoothed depth.",
+       "each wheel on its own side's rail in both directions, step control on the smoothed depth; but every load "
+       "case that starts mid-line began on full track irregularity (its fade-in sat at the line's start), and the "
+       "start transient added flange wear (main-line example: 1.06 instead of 0.68 mm of flange-face wear at "
+       "90 000 km on the leading outer wheels). Re-run the forecast.",
+    3: "from 2026-12-12 (5bcaca3): as version 2, with the irregularity fading in over the 10 m ahead of each "
+       "load case's own start.",
 }
 INTEGRATORS = ("euler", "heun")
 
