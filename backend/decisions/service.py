@@ -56,8 +56,10 @@ def elect_decider(session: Session, sweep_id: int) -> bool:
 
 def inputs_digest(scenario: dict[str, Any], sweep: Sweep) -> str:
     """SHA-256 over everything a decision depends on: the materialised scenario (a stored line is a
-    file named by its content hash), the sweep's settings and the wear states' profile files."""
+    file named by its content hash), the sweep's settings, the wear states' profile files and the
+    dynamics' model version (a fix that moves results has every decision recomputed once)."""
     from backend.physics.assessment.sweep import WEAR_STATES
+    from backend.physics.solver.simulation import DYNAMICS_MODEL_VERSION
 
     files = {}
     for name in sweep.states:
@@ -66,7 +68,8 @@ def inputs_digest(scenario: dict[str, Any], sweep: Sweep) -> str:
             if path is not None and path.exists():
                 files[str(path.name)] = hashlib.sha256(path.read_bytes()).hexdigest()
     doc = {"scenario": scenario, "speeds": sweep.speeds_kmh, "states": sweep.states, "seeds": sweep.seeds,
-           "profile": sweep.profile, "overrides": sweep.overrides, "cars": sweep.cars, "files": files}
+           "profile": sweep.profile, "overrides": sweep.overrides, "cars": sweep.cars, "files": files,
+           "dynamics_model_version": DYNAMICS_MODEL_VERSION}
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()
 
 

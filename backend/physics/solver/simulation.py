@@ -27,6 +27,15 @@ from .engine import ContactSetup, SimulationResult, TimeStepError, run, static_s
 from .line_samples import LineSamples, from_track
 from .profile_contact import TrackAssembly, profile_contact
 
+#: Version of the dynamics' results: a change that moves them (not a speed-up) raises it, and
+#: a stored speed decision made by another version is recomputed by the nightly check
+#: (``decisions.service.inputs_digest`` includes it).
+DYNAMICS_MODEL_VERSION = 2
+DYNAMICS_MODEL_HISTORY = {
+    1: "before 5bcaca3 (2026-12-12): a run starting mid-line began on full track irregularity (its fade-in "
+       "sat at the line's start)",
+    2: "from 5bcaca3: the irregularity fades in over the 10 m ahead of each run's own start",
+}
 _CONTACT_CACHE: OrderedDict[str, tuple[ContactSetup, np.ndarray]] = OrderedDict()
 _PROFILE_CACHE: dict[str, Any] = {}
 _LINE_CACHE: OrderedDict[tuple, tuple[LineSamples, Any]] = OrderedDict()
