@@ -1,8 +1,8 @@
 """``railwear sweep``: speed sweep over wear states and irregularity seeds, with the speed decision.
 
 ``railwear sweep SCENARIO --speeds 5,10,15,20,25 [--cars N] [--states new-new,new-worn,worn-worn]
-[--seeds 3] [--seed-start 0] [--percentile 95 [--max-seeds M]] [--resolve-kmh 1] [--friction-states dry]
-[--sensitivity [--sensitivity-seeds 1]] [--profile zhou2023] [--track lumped|flexible]
+[--seeds 3] [--seed-start 0] [--percentile 95 [--max-seeds M]] [--resolve-kmh 1]
+[--friction-states dry,wet [--friction-shares 0.9,0.1]] [--sensitivity [--sensitivity-seeds 1]] [--profile zhou2023] [--track lumped|flexible]
 [--override KEY=VALUE ...] [--workers N] --json``
 
 The decision rule: by default a speed holds when every seed holds (the worst of the seeds
@@ -12,6 +12,9 @@ the same safe speed (and so must both together); otherwise N doubles, up to ``--
 per set (default 4 N), after which the decision is ``resolved: false`` with the reason and no
 safe speed. ``--resolve-kmh R`` bisects between the last safe and the first failing speed of
 the grid until they are R km/h apart, each bisection speed on the decision's seeds.
+``--friction-states`` with several states gives each seed one of them, drawn by
+``--friction-shares`` (``FrictionMix``): the decision's statistic is then over the share-weighted
+mixture of irregularities and friction states.
 
 Prints per state and speed the criteria (``max_q_over_p``, ``q_over_p_over_limit_s``,
 ``max_unloading``, ``max_axle_lateral_force_kN``, ``axle_lateral_force_limit_kN``,
@@ -149,6 +152,16 @@ def _print_table(doc: dict[str, Any]) -> None:
           + ("" if eff is None else f", parallel efficiency {eff:.2f}"))
 
 
+def _parse_shares(text: str) -> list[float]:
+    out = []
+    for i, part in enumerate(p.strip() for p in text.split(",")):
+        try:
+            out.append(float(part))
+        except ValueError:
+            raise ValueError(f"--friction-shares: share #{i + 1} {part!r} is not a number") from None
+    return out
+
+
 def _sweep(args) -> int:
     from backend.physics.assessment import AssessmentError
     from backend.physics.assessment.sweep import make_request, run_sweep
@@ -165,19 +178,16 @@ def _sweep(args) -> int:
             if PREDICTED_STATE not in states:
                 states.append(PREDICTED_STATE)
         evaluator = _load_evaluator(args.evaluator)
-        friction = None
-        if args.friction_states is not None:
-            from backend.physics.assessment.sweep import sweep_friction_state
+        from backend.physics.assessment.sweep import sweep_friction_mix
 
-            friction = sweep_friction_state([s.strip() for s in args.friction_states.split(",") if s.strip()],
-                                            "--friction-states")
+        friction = sweep_friction_mix(
+            None if args.friction_states is None else [s.strip() for s in args.friction_states.split(",") if s.strip()],
+            None if args.friction_shares is None else _parse_shares(args.friction_shares), "--friction-states")
         scenario = args.scenario
         if args.evaluator is None:  # the dynamics engine: read and validate the scenario once, here
-            from backend.physics.scenario import FrictionSpec, load_scenario
+            from backend.physics.scenario import load_scenario
 
             scenario = load_scenario(args.scenario)
-            if friction is not None:
-                scenario.friction = FrictionSpec(state=friction)
             if args.track is not None:
                 scenario.track = scenario.track.model_copy(update={"model": args.track})
         if args.workers is not None and args.workers < 1:
@@ -208,6 +218,7 @@ def _sweep(args) -> int:
             profile=args.profile,
             overrides=overrides,
             cars=args.cars,
+            friction=friction,
         )
     except (AssessmentError, ValueError) as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
@@ -270,9 +281,13 @@ def register(subparsers) -> None:
                    help="bisect the boundary speed to R km/h after the grid (default: the grid only)")
     p.add_argument("--track", choices=TRACK_MODEL_NAMES, default=None,
                    help="track model of every case (lumped | flexible), replacing the scenario's [track] model")
-    p.add_argument("--friction-states", default=None, metavar="NAME",
-                   help=f"run every case on this named friction state on both rails ({', '.join(FRICTION_STATE_NAMES)}; "
-                        "one per sweep; default: the scenario's [friction])")
+    p.add_argument("--friction-states", default=None, metavar="NAMES",
+                   help=f"comma-separated named friction states ({', '.join(FRICTION_STATE_NAMES)}), each on both "
+                        "rails; with several, each seed runs on one state, drawn by the shares, so the decision's "
+                        "statistic is over the mixture (default: every case on the scenario's [friction])")
+    p.add_argument("--friction-shares", default=None, metavar="SHARES",
+                   help="comma-separated shares of the running of --friction-states, in their order, summing to 1, "
+                        "e.g. 0.9,0.1 (default: equal shares)")
     p.add_argument("--sensitivity", action="store_true",
                    help="after the decision, re-run its boundary speeds with each named parameter at the ends of "
                         "its uncertainty (friction, gauge, irregularity amplitude, wheel and rail state, motor "

@@ -15,7 +15,7 @@ from sqlalchemy import func, select
 
 from backend.config import get_settings
 from backend.decisions.models import Sweep
-from backend.decisions.service import inputs_digest, submit_sweep_job
+from backend.decisions.service import friction_params, inputs_digest, submit_sweep_job
 from backend.jobs import service as jobs
 from backend.jobs.models import Job
 from backend.simulations.models import ScenarioRow
@@ -51,7 +51,9 @@ def _recompute_line(session: Any, celery: Any, line_name: str | None, sweep_id: 
     row = session.get(ScenarioRow, sweep.scenario_id) if sweep and sweep.scenario_id else None
     if row is None:
         return None
-    digest = inputs_digest(scenario_dict(session, row, get_settings().data_dir), sweep)
+    decided_job = session.get(Job, sweep.job_id) if sweep.job_id else None
+    friction = friction_params(decided_job.params if decided_job is not None else None)
+    digest = inputs_digest(scenario_dict(session, row, get_settings().data_dir), sweep, friction)
     if digest == sweep.inputs_digest:
         return None
     # sweeps of the same inputs since the decision: one still at work is the re-run already
@@ -68,6 +70,6 @@ def _recompute_line(session: Any, celery: Any, line_name: str | None, sweep_id: 
     job = submit_sweep_job(session, celery, get_settings(), scenario_row=row,
                            params={"speeds_kmh": sweep.speeds_kmh, "states": sweep.states,
                                    "seeds": sweep.seeds, "profile": sweep.profile,
-                                   "overrides": sweep.overrides, "cars": sweep.cars},
+                                   "overrides": sweep.overrides, "cars": sweep.cars, **friction},
                            trigger="inputs changed", created_by="schedule")
     return job.id

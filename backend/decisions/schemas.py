@@ -47,18 +47,22 @@ class SweepCreate(ScenarioRef):
     max_seeds: int | None = Field(None, ge=1, le=80, description="seed cap per set of the sequential rule (default 4 N)")
     friction_states: list[FrictionStateName] | None = Field(
         None, min_length=1, max_length=len(FRICTION_STATE_NAMES),
-        description="the named friction state of every case, on both rails (one per sweep): "
-                    + ", ".join(FRICTION_STATE_NAMES) + "; default the scenario's [friction]")
+        description="named friction states, each on both rails: " + ", ".join(FRICTION_STATE_NAMES)
+                    + "; with several, each seed runs on one of them, drawn by friction_shares, and the decision's "
+                      "statistic is over that mixture; default every case on the scenario's [friction]")
+    friction_shares: list[Annotated[float, Field(gt=0, le=1)]] | None = Field(
+        None, min_length=1, max_length=len(FRICTION_STATE_NAMES),
+        description="shares of the running of friction_states, in their order, summing to 1 (default equal)")
 
     def model_post_init(self, __context: Any) -> None:
         """seed_count/seed_start → seeds, percentile → the profile's decision rule (a 422 naming the field)."""
-        from backend.physics.assessment.sweep import service_sweep_options, sweep_friction_state
+        from backend.physics.assessment.sweep import service_sweep_options, sweep_friction_mix
 
         self.seeds, self.overrides = service_sweep_options(
             seeds=self.seeds, seeds_given="seeds" in self.model_fields_set, seed_count=self.seed_count,
             seed_start=self.seed_start, percentile=self.percentile, resolve_kmh=self.resolve_kmh,
             overrides=self.overrides, sequential=self.sequential, max_seeds=self.max_seeds)
-        sweep_friction_state(self.friction_states)
+        sweep_friction_mix(self.friction_states, self.friction_shares)
 
 
 class SweepParams(BaseModel):

@@ -32,14 +32,20 @@ def sweep_provenance(sweep: Sweep) -> dict[str, Any]:
             "demo": sweep.trigger == DEMO_TRIGGER, "created_at": sweep.created_at, "decided_at": sweep.decided_at}
 
 
-def sweep_scenario_doc(session: Session, scenario_row: Any, params: dict[str, Any] | None, data_dir: Any) -> dict[str, Any]:
-    """The scenario mapping every case of a sweep runs: the stored scenario with the request's
-    friction state (``friction_states``, one name) on both rails."""
-    from backend.physics.assessment.sweep import sweep_friction_state, with_friction_state
+def sweep_scenario_doc(session: Session, scenario_row: Any, data_dir: Any) -> dict[str, Any]:
+    """The scenario mapping every case of a sweep runs (each case on its seed's friction state when the
+    request names friction states: :func:`sweep_friction`)."""
     from backend.simulations.service import scenario_dict
 
-    doc = scenario_dict(session, scenario_row, data_dir)
-    return with_friction_state(doc, sweep_friction_state((params or {}).get("friction_states")))
+    return scenario_dict(session, scenario_row, data_dir)
+
+
+def sweep_friction(params: dict[str, Any] | None) -> Any:
+    """The sweep's friction dimension (``FrictionMix``) from its job params, or None."""
+    from backend.physics.assessment.sweep import sweep_friction_mix
+
+    p = params or {}
+    return sweep_friction_mix(p.get("friction_states"), p.get("friction_shares"))
 
 
 def seed_distributions(result: dict[str, Any] | None) -> dict[str, list[dict[str, Any]]]:
@@ -57,7 +63,8 @@ def seed_distributions(result: dict[str, Any] | None) -> dict[str, list[dict[str
                          "values": row["seed_values"],
                          "limits": {k: (crit.get(k) or {}).get("limit") for k in row["seed_values"]},
                          "decided": {k: (crit.get(k) or {}).get("value") for k in row["seed_values"]},
-                         "statistics": row.get("statistics") or {}})
+                         "statistics": row.get("statistics") or {},
+                         "friction": row.get("seed_friction")})
         out[state] = rows
     return out
 
@@ -136,10 +143,17 @@ def elect_decider(session: Session, sweep_id: int) -> bool:
     return changed == 1
 
 
-def inputs_digest(scenario: dict[str, Any], sweep: Sweep) -> str:
+def friction_params(params: dict[str, Any] | None) -> dict[str, Any]:
+    """The friction fields of a sweep's job params (``friction_states``, ``friction_shares``) that are set."""
+    p = params or {}
+    return {k: p[k] for k in ("friction_states", "friction_shares") if p.get(k) is not None}
+
+
+def inputs_digest(scenario: dict[str, Any], sweep: Sweep, friction: dict[str, Any] | None = None) -> str:
     """SHA-256 over everything a decision depends on: the materialised scenario (a stored line is a
-    file named by its content hash), the sweep's settings, the wear states' profile files and the
-    dynamics' model version (a fix that moves results has every decision recomputed once)."""
+    file named by its content hash), the sweep's settings (with its friction states and shares,
+    :func:`friction_params`, when it names any), the wear states' profile files and the dynamics'
+    model version (a fix that moves results has every decision recomputed once)."""
     from backend.physics.assessment.sweep import WEAR_STATES
     from backend.physics.solver.simulation import DYNAMICS_MODEL_VERSION
 
@@ -152,6 +166,8 @@ def inputs_digest(scenario: dict[str, Any], sweep: Sweep) -> str:
     doc = {"scenario": scenario, "speeds": sweep.speeds_kmh, "states": sweep.states, "seeds": sweep.seeds,
            "profile": sweep.profile, "overrides": sweep.overrides, "cars": sweep.cars, "files": files,
            "dynamics_model_version": DYNAMICS_MODEL_VERSION}
+    if friction:
+        doc["friction"] = friction
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()
 
 
@@ -297,10 +313,11 @@ def submit_sweep_job(session: Session, celery: Any, settings: Settings, *, scena
         raise Problem(422, "evaluator: accepted only on test stacks (RAILWEAR_ENV=test)")
     speeds = [float(v) for v in params["speeds_kmh"]]
     try:
-        doc = sweep_scenario_doc(session, scenario_row, params, settings.data_dir)
+        doc = sweep_scenario_doc(session, scenario_row, settings.data_dir)
         make_request(doc, [v / 3.6 for v in speeds], states=params.get("states") or [DEFAULT_WEAR_STATE],
                      seeds=list(params.get("seeds") or [0]), profile=params.get("profile") or DEFAULT_ASSESSMENT_PROFILE,
-                     overrides=params.get("overrides") or None, cars=params.get("cars"))
+                     overrides=params.get("overrides") or None, cars=params.get("cars"),
+                     friction=sweep_friction(params))
     except (AssessmentError, ValueError) as exc:
         raise Problem(422, str(exc)) from exc
     job = jobs.create(session, kind="sweep", params={**params, "trigger": trigger}, max_attempts=settings.job_max_attempts)
@@ -310,7 +327,7 @@ def submit_sweep_job(session: Session, celery: Any, settings: Settings, *, scena
                   seeds=list(params.get("seeds") or [0]), cars=params.get("cars"),
                   overrides=params.get("overrides") or {}, trigger=trigger, created_by=created_by,
                   line_name=(doc.get("line") or {}).get("name"))
-    sweep.inputs_digest = inputs_digest(doc, sweep)
+    sweep.inputs_digest = inputs_digest(doc, sweep, friction_params(params))
     session.add(sweep)
     session.commit()
     jobs.enqueue(session, celery, job, queue=settings.queue)

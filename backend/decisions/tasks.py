@@ -48,11 +48,12 @@ def _sweep_of(session: Any, job_id: str) -> Sweep | None:
     return session.scalar(select(Sweep).where(Sweep.job_id == job_id))
 
 
-def _request(sweep: Sweep, scenario: dict[str, Any]) -> Any:
+def _request(sweep: Sweep, scenario: dict[str, Any], params: dict[str, Any] | None) -> Any:
     from backend.physics.assessment.sweep import make_request
 
     return make_request(scenario, [v / 3.6 for v in sweep.speeds_kmh], states=sweep.states, seeds=list(sweep.seeds),
-                        profile=sweep.profile, overrides=sweep.overrides or None, cars=sweep.cars)
+                        profile=sweep.profile, overrides=sweep.overrides or None, cars=sweep.cars,
+                        friction=decisions.sweep_friction(params))
 
 
 def _evaluator(name: str | None) -> Any:
@@ -93,10 +94,8 @@ def sweep_case(self: Any, job_id: str, case: dict[str, Any]) -> dict[str, Any]:
     """One (state, speed, seed): simulate, assess, store the run row; the last one sends the decision."""
     return _sweep_case(self, job_id, case)
 
-
 @transient_retried
 def _sweep_case(task: Any, job_id: str, case: dict[str, Any]) -> dict[str, Any]:
-    from backend.physics.assessment.sweep import SweepCase
 
     state, speed_kmh, seed = case["state"], float(case["speed_kmh"]), int(case["seed"])
     with factory_of(task)() as session:
@@ -108,11 +107,11 @@ def _sweep_case(task: Any, job_id: str, case: dict[str, Any]) -> dict[str, Any]:
             return {"skipped": "no sweep"}
         if sims.find_run(session, job_id, state, speed_kmh, seed) is None:
             row = load_scenario_row(session, sweep.scenario_id)
-            scenario = decisions.sweep_scenario_doc(session, row, job.params or {}, get_settings().data_dir)
+            scenario = decisions.sweep_scenario_doc(session, row, get_settings().data_dir)
             try:
                 params = SweepParams.model_validate(job.params or {})
-                request = _request(sweep, scenario)
-                sc = SweepCase(scenario, speed_kmh / 3.6, state, seed, sweep.cars)
+                request = _request(sweep, scenario, job.params)
+                sc = request.case(state, speed_kmh / 3.6, seed)
                 with heartbeating(task, job_id):
                     summary, channels, assessment = _evaluate(sc, request.profile, params.evaluator,
                                                               _cancel_check(task, job_id))
@@ -167,11 +166,10 @@ def _evaluate(case: Any, profile: Any, evaluator_name: str | None,
         res = evaluator(case, profile)
         return {"speed_kmh": case.speed * 3.6}, {}, res.to_dict()
     from backend.physics.assessment import assess_run
-    from backend.physics.assessment.adapters import channels_from_engine, simulate_kwargs, sweep_scenario
-    from backend.physics.scenario import scenario_from_dict
+    from backend.physics.assessment.adapters import case_scenario, channels_from_engine, simulate_kwargs
     from backend.physics.solver.simulation import simulate
 
-    scenario = sweep_scenario(scenario_from_dict(case.scenario))
+    scenario = case_scenario(case)
     result = simulate(scenario, on_chunk=on_chunk, **simulate_kwargs(case))
     assessment = assess_run(channels_from_engine(result), profile)
     return result.summary, result.channels, assessment.to_dict()
@@ -213,9 +211,9 @@ def _decide(task: Any, job_id: str) -> dict[str, Any]:
         if job is None:
             return {"skipped": "job finished or cancelled"}
         row = load_scenario_row(session, sweep.scenario_id)
-        scenario_doc = decisions.sweep_scenario_doc(session, row, job.params, get_settings().data_dir)
+        scenario_doc = decisions.sweep_scenario_doc(session, row, get_settings().data_dir)
         try:
-            request = _request(sweep, scenario_doc)
+            request = _request(sweep, scenario_doc, job.params)
             runs = {(r.state, r.speed_kmh / 3.6, r.seed): RunAssessment.from_dict(r.assessment or {})
                     for r in decisions.done_runs(session, sweep)}
             # match speeds exactly as the request holds them

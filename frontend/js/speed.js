@@ -267,7 +267,8 @@ function drawSeeds() {
       if (v === null || v === undefined) return;
       xs.push(r.speed_kmh + (vals.length > 1 ? (i / (vals.length - 1) - 0.5) * 1.6 : 0));
       ys.push(scaled(key, v));
-      text.push(`seed ${r.seeds?.[i] ?? i}`);
+      const friction = r.friction?.[i];
+      text.push(`seed ${r.seeds?.[i] ?? i}${friction ? `, ${friction}` : ""}`);
     });
   }
   const n = Math.max(...rows.map((r) => (r.values[key] || []).length));

@@ -232,6 +232,17 @@ def sweep_scenario(scenario: Any) -> Any:
     return scenario.model_copy(update={"channels": list(SWEEP_CHANNEL_GROUPS)})
 
 
+def case_scenario(case: SweepCase) -> Any:
+    """The scenario one sweep case simulates: :func:`sweep_scenario` of its scenario, on the case's
+    named friction state (both rails) when it names one."""
+    from backend.physics.scenario import FrictionSpec
+
+    scenario = sweep_scenario(_load_scenario(case.scenario))
+    if case.friction is not None:
+        scenario = scenario.model_copy(update={"friction": FrictionSpec(state=case.friction)})
+    return scenario
+
+
 def _load_scenario(scenario: Any) -> Any:
     from backend.physics.scenario import Scenario, load_scenario, scenario_from_dict
 
@@ -303,7 +314,7 @@ def simulate_case(case: SweepCase, profile: AssessmentProfile) -> RunAssessment:
             "run the sweep with an explicit evaluator"
         ) from None
     try:
-        scenario = sweep_scenario(_load_scenario(case.scenario))
+        scenario = case_scenario(case)
     except ValueError as exc:  # ScenarioError is a ValueError naming the field / file
         raise SweepRequestError(str(exc)) from None
     result = simulate(scenario, **simulate_kwargs(case))

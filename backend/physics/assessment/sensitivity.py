@@ -338,22 +338,27 @@ def study_state(
 
 def _perturb_all(names, doc, state, probe, use_seeds, tested, gov, gov_speed, base_margin, base_tables, result,
                  request, profile, evaluator, table_at) -> tuple[list[dict[str, Any]], int, float]:
-    from .sweep import SweepCase
+    from .sweep import SweepCase, with_friction_state
 
+    # with a friction mix each seed runs on its own friction state: the perturbations apply to that
+    # seed's scenario (the friction ends are then about the seed's state)
+    mix = request.friction
+    seed_docs = {sd: (doc if mix is None else with_friction_state(doc, mix.state_of(sd))) for sd in use_seeds}
     rows: list[dict[str, Any]] = []
     runs = 0
     case_time = 0.0
     for name in names:
         p = SENSITIVITY_PARAMETERS[name]
-        low, high = p.values(doc, state)
+        low, high = p.values(seed_docs[use_seeds[0]], state)
         row: dict[str, Any] = {"parameter": name, "low": low, "high": high, "unit": p.unit}
         for end in ("low", "high"):
-            sdoc, sstate = p.apply(doc, state, end)
+            applied = {sd: p.apply(seed_docs[sd], state, end) for sd in use_seeds}
             perturbed = {}
             refused = None
             for v in probe:
                 at = {}
                 for sd in use_seeds:
+                    sdoc, sstate = applied[sd]
                     t0 = time.perf_counter()
                     try:
                         at[sd] = evaluator(SweepCase(sdoc, v, sstate, sd, request.cars), profile)

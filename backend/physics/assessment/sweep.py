@@ -206,6 +206,10 @@ class SweepCase:
         Irregularity seed.
     cars : int or None
         Number of cars (None: the scenario's).
+    friction : str or None
+        Named friction state (``backend.physics.friction.FRICTION_STATES``) this case runs on both
+        rails, replacing the scenario's ``[friction]``; None keeps the scenario's. A sweep over a
+        :class:`FrictionMix` sets it from the seed (:meth:`FrictionMix.state_of`).
     """
 
     scenario: Any
@@ -213,23 +217,68 @@ class SweepCase:
     state: str
     seed: int
     cars: int | None = None
+    friction: str | None = None
 
     def label(self) -> str:
-        return f"state {self.state!r}, {self.speed * 3.6:g} km/h, seed {self.seed}"
+        tail = "" if self.friction is None else f", friction {self.friction!r}"
+        return f"state {self.state!r}, {self.speed * 3.6:g} km/h, seed {self.seed}{tail}"
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form for a task queue (``scenario`` must itself be JSON-able, e.g. a path or id)."""
         return {"scenario": self.scenario, "speed": self.speed, "state": self.state, "seed": self.seed,
-                "cars": self.cars}
+                "cars": self.cars, "friction": self.friction}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> SweepCase:
         try:
             cars = data.get("cars")
+            friction = data.get("friction")
             return cls(data["scenario"], float(data["speed"]), str(data["state"]), int(data["seed"]),
-                       None if cars is None else int(cars))
+                       None if cars is None else int(cars), None if friction is None else str(friction))
         except (KeyError, TypeError, ValueError) as exc:
             raise SweepRequestError(f"SweepCase.from_dict: bad or missing field ({exc!r})") from None
+
+
+#: 2^64 / golden ratio, rounded to an odd integer: the increment of the Weyl sequence that
+#: :meth:`FrictionMix.state_of` draws from (Knuth, TAOCP vol. 3, §6.4, Fibonacci hashing).
+_WEYL_INCREMENT = 0x9E3779B97F4A7C15
+
+
+@dataclass(frozen=True)
+class FrictionMix:
+    """Named friction states with their shares of the running, the friction dimension of a sweep.
+
+    Each irregularity seed is one realisation of the uncertain inputs: its irregularity and its
+    friction state. Seed ``k`` runs on the state whose share of [0, 1) holds
+    ``u_k = frac(k / φ)`` (φ the golden ratio; exact in 64-bit integers). That Kronecker sequence
+    is equidistributed with discrepancy O(log N / N) (Kuipers & Niederreiter, *Uniform
+    Distribution of Sequences*, 1974, ch. 1 §3 and ch. 2 §3), so any N consecutive seeds run each
+    state on about its share of them, the same seed always runs the same state, and a statistic
+    over the seeds (maximum, percentile) is a statistic over the share-weighted mixture.
+    """
+
+    states: tuple[str, ...]
+    shares: tuple[float, ...]
+
+    def state_of(self, seed: int) -> str:
+        """The friction state of irregularity seed ``seed`` (≥ 0)."""
+        u = ((int(seed) * _WEYL_INCREMENT) % (1 << 64)) / float(1 << 64)
+        edge = 0.0
+        for name, share in zip(self.states, self.shares, strict=True):
+            edge += share
+            if u < edge:
+                return name
+        return self.states[-1]
+
+    def counts(self, seeds: Iterable[int]) -> dict[str, int]:
+        """How many of ``seeds`` run on each state."""
+        out = {name: 0 for name in self.states}
+        for sd in seeds:
+            out[self.state_of(sd)] += 1
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"states": list(self.states), "shares": list(self.shares)}
 
 
 @dataclass(frozen=True)
@@ -242,15 +291,17 @@ class SweepRequest:
     seeds: tuple[int, ...]
     profile: AssessmentProfile
     cars: int | None = None
+    #: The friction dimension (:class:`FrictionMix`); None: every case on the scenario's ``[friction]``.
+    friction: FrictionMix | None = None
+
+    def case(self, state: str, speed: float, seed: int) -> SweepCase:
+        """The case of (state, speed [m/s], seed), on the seed's friction state when the request has a mix."""
+        return SweepCase(self.scenario, speed, state, seed, self.cars,
+                         None if self.friction is None else self.friction.state_of(seed))
 
     def cases(self) -> list[SweepCase]:
         """All cases, state-major then speed then seed."""
-        return [
-            SweepCase(self.scenario, v, s, seed, self.cars)
-            for s in self.states
-            for v in self.speeds
-            for seed in self.seeds
-        ]
+        return [self.case(s, v, seed) for s in self.states for v in self.speeds for seed in self.seeds]
 
 
 def make_request(
@@ -263,6 +314,7 @@ def make_request(
     overrides: Mapping[str, Any] | None = None,
     cars: int | None = None,
     extra_states: Iterable[str] = (),
+    friction: FrictionMix | None = None,
 ) -> SweepRequest:
     """Validate a sweep request.
 
@@ -282,6 +334,8 @@ def make_request(
         Assessment profile name and validated overrides (:func:`get_profile`).
     cars : int, optional
         Number of cars, ≥ 1.
+    friction : FrictionMix, optional
+        The friction dimension (from :func:`sweep_friction_mix`); default the scenario's ``[friction]``.
 
     Returns
     -------
@@ -340,35 +394,54 @@ def make_request(
         prof = get_profile(profile, overrides)
     except ProfileError as exc:
         raise SweepRequestError(f"sweep: {exc}") from None
-    return SweepRequest(scenario, tuple(sorted(checked)), states, seed_tuple, prof, cars)
+    return SweepRequest(scenario, tuple(sorted(checked)), states, seed_tuple, prof, cars, friction)
 
 
-def sweep_friction_state(friction_states: Sequence[str] | None, where: str = "friction_states") -> str | None:
-    """The one named friction state a sweep runs on both rails, or None (the scenario's ``[friction]``).
+def sweep_friction_mix(friction_states: Sequence[str] | None, friction_shares: Sequence[float] | None = None,
+                       where: str = "friction_states") -> FrictionMix | None:
+    """The friction dimension of a sweep, or None (every case on the scenario's ``[friction]``).
 
-    A sweep runs every case on one friction state: the decision statistic is over the seeds of
-    that state. A list of several states is refused (a sweep per state gives each its decision)
-    rather than run on one of them.
+    ``friction_states`` names the states (``backend.physics.friction.FRICTION_STATES``);
+    ``friction_shares`` their shares of the running, in the same order, each > 0 and summing to 1.
+    Without shares the states share equally. One state runs every case on it.
 
     Raises
     ------
     SweepRequestError
-        Naming ``where``: an unknown name (with the accepted ones), an empty list, or more than one state.
+        Naming ``where`` (or its ``shares`` field): an unknown or repeated name (with the accepted
+        ones), an empty list, shares without states, or shares that are not one positive number per
+        state summing to 1.
     """
     from backend.physics.names import FRICTION_STATE_NAMES
 
+    shares_where = where.replace("states", "shares") if "states" in where else f"{where} shares"
     if friction_states is None:
+        if friction_shares is not None:
+            raise SweepRequestError(f"{shares_where}: give the friction states the shares are of ({where})")
         return None
     names = list(friction_states)
     if not names:
-        raise SweepRequestError(f"{where}: give one friction state ({', '.join(FRICTION_STATE_NAMES)}) or leave it out")
+        raise SweepRequestError(f"{where}: give at least one friction state ({', '.join(FRICTION_STATE_NAMES)}) "
+                                "or leave it out")
     for n in names:
         if n not in FRICTION_STATE_NAMES:
             raise SweepRequestError(f"{where}: unknown friction state {n!r}; accepted: {', '.join(FRICTION_STATE_NAMES)}")
-    if len(names) > 1:
-        raise SweepRequestError(f"{where}: a sweep runs one friction state on both rails, got {names}; "
-                                "send one sweep per friction state")
-    return names[0]
+    if len(set(names)) != len(names):
+        raise SweepRequestError(f"{where}: repeated friction state in {names}")
+    if friction_shares is None:
+        shares = [1.0 / len(names)] * len(names)
+    else:
+        try:
+            shares = [float(x) for x in friction_shares]
+        except (TypeError, ValueError):
+            raise SweepRequestError(f"{shares_where}: shares must be numbers, got {list(friction_shares)!r}") from None
+        if len(shares) != len(names):
+            raise SweepRequestError(f"{shares_where}: {len(shares)} share(s) for {len(names)} friction state(s) {names}")
+        if any(not math.isfinite(x) or x <= 0 for x in shares):
+            raise SweepRequestError(f"{shares_where}: every share must be > 0, got {shares}")
+        if abs(sum(shares) - 1.0) > 1e-6:
+            raise SweepRequestError(f"{shares_where}: the shares must sum to 1, got {sum(shares):.6g}")
+    return FrictionMix(tuple(names), tuple(shares))
 
 
 def with_friction_state(scenario_doc: Mapping[str, Any], state: str | None) -> dict[str, Any]:
@@ -505,12 +578,18 @@ class SweepResult:
                 if state in self.statistics and v in self.statistics[state]:
                     row["statistics"] = {k: st.to_dict() for k, st in self.statistics[state][v].items()}
                 row["seeds"] = list(self.state_seeds(state))
+                if self.request.friction is not None:
+                    row["seed_friction"] = [self.request.friction.state_of(sd) for sd in row["seeds"]]
                 row["seed_values"] = self.seed_values(state, v)
                 rows.append(row)
-            states[state] = {"speeds": rows, "decision": self.decisions[state].to_dict("kmh")}
+            block: dict[str, Any] = {"speeds": rows, "decision": self.decisions[state].to_dict("kmh")}
+            if self.request.friction is not None:
+                block["friction_counts"] = self.request.friction.counts(self.state_seeds(state))
+            states[state] = block
         return {
             "profile": self.request.profile.name,
             "seeds": list(self.request.seeds),
+            "friction": None if self.request.friction is None else self.request.friction.to_dict(),
             "states": states,
             "wear_effect": _wear_to_boundary(self.wear),
             "timing": {
@@ -596,7 +675,7 @@ def collect(
     for state in request.states:
         tables[state], summaries[state], decisions[state] = _decide_state(
             request.profile, runs, state, request.speeds, request.seeds)
-        if request.profile.decision_statistic == "percentile":
+        if request.profile.decision_statistic == "percentile" or len(request.seeds) > 1:
             stats[state] = _seed_statistics(runs, state, request.speeds, request.seeds,
                                             request.profile.decision_percentile, DEFAULT_BOOTSTRAP)
     wear = wear_effect(decisions, tables) if len(request.states) > 1 else {}
@@ -831,8 +910,7 @@ def _run_staged(
 
 def _missing(request: SweepRequest, runs: Mapping[tuple[str, float, int], RunAssessment],
              needed: Iterable[tuple[str, float, int]]) -> list[SweepCase]:
-    return [SweepCase(request.scenario, v, st, sd, request.cars) for st, v, sd in dict.fromkeys(needed)
-            if (st, v, sd) not in runs]
+    return [request.case(st, v, sd) for st, v, sd in dict.fromkeys(needed) if (st, v, sd) not in runs]
 
 
 class _Pending(Exception):
@@ -971,7 +1049,7 @@ def _staged(
     stats: dict[str, dict[float, dict[str, SeedStatistic]]] = {}
     for st in request.states:
         tables[st], summaries[st], _ = _decide_state(profile, runs, st, speeds_of[st], seeds_of[st])
-        if profile.decision_statistic == "percentile":
+        if profile.decision_statistic == "percentile" or len(seeds_of[st]) > 1:
             stats[st] = _seed_statistics(runs, st, speeds_of[st], seeds_of[st], profile.decision_percentile,
                                          resamples)
     resolved = {st: d for st, d in final.items() if d.resolved is not False}
@@ -1000,6 +1078,7 @@ __all__ = [
     "staged_worst_case",
     "run_sweep",
     "service_sweep_options",
-    "sweep_friction_state",
+    "FrictionMix",
+    "sweep_friction_mix",
     "with_friction_state",
 ]

@@ -45,6 +45,16 @@ def drift_evaluator(case, profile):
     return _pulse_run(case, profile, curve_duration(case.speed * 3.6, case.seed, 0.012))
 
 
+#: Extra time above Q/P 0.8 [s] per friction state of :func:`friction_evaluator`.
+FRICTION_EXTRA = {None: 0.0, "dry": 0.0, "wet": 0.012, "lubricated": -0.004}
+
+
+def friction_evaluator(case, profile):
+    """:func:`curve_duration` plus :data:`FRICTION_EXTRA` of the case's friction state: a wet seed
+    holds only 10 km/h, a dry one 15 km/h."""
+    return _pulse_run(case, profile, curve_duration(case.speed * 3.6) + FRICTION_EXTRA[case.friction])
+
+
 def _pulse_run(case, profile, d):
     n = int(FS * 1.5) + 1
     t = np.arange(n) / FS

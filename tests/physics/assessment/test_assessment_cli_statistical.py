@@ -65,7 +65,11 @@ def test_default_is_worst_of_seeds(capsys):
         (["--percentile", "95", "--seeds", "4", "--max-seeds", "2"], "--max-seeds (2) must be >= --seeds (4)"),
         (["--max-seeds", "8"], "give --percentile too"),
         (["--friction-states", "icy"], "--friction-states: unknown friction state 'icy'; accepted: dry, wet, lubricated"),
-        (["--friction-states", "dry,wet"], "--friction-states: a sweep runs one friction state"),
+        (["--friction-states", "dry,dry"], "--friction-states: repeated friction state"),
+        (["--friction-states", "dry,wet", "--friction-shares", "0.9"], "--friction-shares: 1 share(s) for 2"),
+        (["--friction-states", "dry,wet", "--friction-shares", "0.9,x"], "--friction-shares: share #2 'x'"),
+        (["--friction-states", "dry,wet", "--friction-shares", "0.5,0.6"], "--friction-shares: the shares must sum to 1"),
+        (["--friction-shares", "1"], "--friction-shares: give the friction states"),
     ],
 )
 def test_bad_statistical_options_exit_2(argv, message, capsys):

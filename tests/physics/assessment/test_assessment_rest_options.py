@@ -51,7 +51,11 @@ def _count(app: Any, model: Any) -> int:
         ({"seed_count": 0, "seed_start": 5}, "seed_count"),
         ({"friction_states": ["icy"]}, "friction_states"),
         ({"friction_states": []}, "friction_states"),
-        ({"friction_states": ["dry", "wet"]}, "friction_states"),
+        ({"friction_states": ["dry", "dry"]}, "friction_states"),
+        ({"friction_shares": [1.0]}, "friction_shares"),
+        ({"friction_states": ["dry", "wet"], "friction_shares": [0.9]}, "friction_shares"),
+        ({"friction_states": ["dry", "wet"], "friction_shares": [0.9, 0.2]}, "friction_shares"),
+        ({"friction_states": ["dry", "wet"], "friction_shares": [1.0, 0.0]}, "friction_shares"),
     ],
 )
 def test_bad_statistical_options_are_a_422_naming_the_field(app_client, extra, field) -> None:
@@ -85,25 +89,36 @@ def test_seed_count_and_percentile_become_the_seed_list_and_the_decision_rule(ap
         assert (req.profile.decision_statistic, req.profile.decision_percentile) == ("percentile", 90.0)
 
 
-def test_a_named_friction_state_is_the_friction_of_every_case(app_client) -> None:
-    """The one friction state of the request replaces the scenario's ``[friction]`` in the scenario the
-    cases run (``backend.decisions.service.sweep_scenario_doc``) and so in the decision's inputs digest."""
+def test_friction_states_are_the_friction_of_the_cases_and_in_the_digest(app_client) -> None:
+    """The request's friction states (``friction_states``, ``friction_shares``) give each case its seed's
+    state (``FrictionMix.state_of``) in the worker's request, and enter the decision's inputs digest."""
     from backend.decisions import service
     from backend.decisions.models import Sweep
+    from backend.decisions.tasks import _request
     from backend.jobs.models import Job
     from backend.simulations.models import ScenarioRow
 
     client, app = app_client
     digests = []
-    for body in ({}, {"friction_states": ["wet"]}):
-        r = client.post("/api/v1/sweeps", json={"scenario": {"scenario": YARD}, "speeds_kmh": [10.0], **body})
+    bodies = ({}, {"friction_states": ["wet"]}, {"friction_states": ["dry", "wet"], "friction_shares": [0.75, 0.25]})
+    for body in bodies:
+        r = client.post("/api/v1/sweeps", json={"scenario": {"scenario": YARD}, "speeds_kmh": [10.0],
+                                                "seed_count": 8, **body})
         assert r.status_code == 202, r.text
         with app.state.session_factory() as session:
             sweep = session.scalars(select(Sweep).order_by(Sweep.id.desc())).first()
             job = session.get(Job, sweep.job_id)
             row = session.get(ScenarioRow, sweep.scenario_id)
-            doc = service.sweep_scenario_doc(session, row, job.params, app.state.settings.data_dir)
+            doc = service.sweep_scenario_doc(session, row, app.state.settings.data_dir)
+            request = _request(sweep, doc, job.params)
             digests.append(sweep.inputs_digest)
-    assert doc["friction"] == {"state": "wet"}
-    assert job.params["friction_states"] == ["wet"]
-    assert digests[0] != digests[1]
+            frictions = [c.friction for c in request.cases()]
+            if not body:
+                assert frictions == [None] * 8
+            elif len(body["friction_states"]) == 1:
+                assert frictions == ["wet"] * 8
+            else:
+                assert frictions == [request.friction.state_of(sd) for sd in range(8)]
+                assert set(frictions) == {"dry", "wet"} and frictions.count("wet") in (1, 2, 3)
+                assert job.params["friction_shares"] == [0.75, 0.25]
+    assert len(set(digests)) == 3
