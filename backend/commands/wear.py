@@ -1,7 +1,7 @@
 """``railwear wear`` — predict wheel and rail wear over mileage with the dynamics engine.
 
     railwear wear SCENARIO --to-km 90000 [--report-km 30000,60000,90000] [--law pearce_sherratt]
-                  --out DIR [--json] [--step-km 10000] [--depth-step-mm 0.1] [--both-directions]
+                  --out DIR [--json] [--step-km 10000] [--depth-step-mm 0.1] [--both-directions | --one-direction]
                   [--scale K] [--distribution slip_field|energy|fastsim] [--patch hertz|kik_piotrowski] [--irregularity none|...]
                   [--trains-per-day N] [--vehicle-km-per-day KM] [--synthetic] [--workers N]
                   [--integrator euler|heun] [--limit-set NAME|FILE.json]
@@ -38,7 +38,6 @@ import argparse
 import json
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 
@@ -53,20 +52,9 @@ def _report_km(text: str) -> list[float]:
 
 
 def _read(path: str):
-    from backend.physics.scenario import ScenarioError, scenario_from_dict
+    from backend.physics.scenario import read_scenario_file
 
-    p = Path(path)
-    if not p.is_file():
-        raise ScenarioError(f"{p}: scenario file not found")
-    try:
-        data = json.loads(p.read_bytes()) if p.suffix.lower() == ".json" else tomllib.loads(p.read_text("utf-8"))
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{p}: cannot parse: {exc}") from None
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{p}: expected a table at the top level")
-    wear = data.pop("wear", None)
-    data.setdefault("base_dir", str(p.parent.resolve()))
-    return scenario_from_dict(data, str(p)), wear or {}
+    return read_scenario_file(path)
 
 
 def _handler(args: argparse.Namespace) -> int:
@@ -84,7 +72,7 @@ def _handler(args: argparse.Namespace) -> int:
         setup = forecast_setup(
             scenario, cfg, law=args.law, scale=args.scale,
             traffic={"trains_per_day": args.trains_per_day, "vehicle_km_per_day": args.vehicle_km_per_day},
-            both_directions=True if args.both_directions else None,
+            both_directions=True if args.both_directions else (False if args.one_direction else None),
             limits=WheelLimits.from_limit_set(_limit_set(args.limit_set)), to_km=args.to_km,
             report_km=args.report_km, step_km=args.step_km, depth_step_mm=args.depth_step_mm,
             integrator=args.integrator, distribution=args.distribution, patch=args.patch,
@@ -221,7 +209,11 @@ def register(subparsers) -> None:
     p.add_argument("--step-km", type=float, default=10000.0, help="largest mileage step [km] (default 10000)")
     p.add_argument("--depth-step-mm", type=float, default=0.1,
                    help="largest wear depth per step [mm] (default 0.1; 0 = fixed steps)")
-    p.add_argument("--both-directions", action="store_true", help="also run every load case in reverse")
+    way = p.add_mutually_exclusive_group()
+    way.add_argument("--both-directions", action="store_true",
+                     help="also run every load case in reverse (a shuttle; default: the [wear] table's both_directions)")
+    way.add_argument("--one-direction", action="store_true",
+                     help="run every load case one way only (a loop line), whatever the [wear] table says")
     p.add_argument("--limit-set", default=None, metavar="NAME|FILE.json",
                    help="limits of the forecast: a built-in limit set or a JSON file {name, limits: {measure: "
                         "{min, max}}} in mm (default EN15313-330-760: Sd >= 27.5, Sh <= 36, qR >= 6.5, LIM air gap "

@@ -323,7 +323,15 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario from a ``.toml`` or ``.json`` file (relative paths resolve beside it)."""
+    """Read a scenario from a ``.toml`` or ``.json`` file (relative paths resolve beside it).
+
+    A ``[wear]`` table (the load collective of ``railwear wear``, :func:`read_scenario_file`) is
+    not part of the dynamics scenario and is left out."""
+    return read_scenario_file(path)[0]
+
+
+def read_scenario_file(path: str | Path) -> tuple[Scenario, dict[str, Any]]:
+    """A scenario file's scenario and its ``[wear]`` table (empty when it has none)."""
     p = Path(path)
     if not p.is_file():
         raise ScenarioError(f"{p}: scenario file not found")
@@ -337,9 +345,13 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(f"{p}: cannot parse: {exc}") from None
     except RecursionError:
         raise ScenarioError(f"{p}: cannot parse: nested deeper than the parser allows") from None
+    wear: Any = {}
     if isinstance(data, dict):
+        wear = data.pop("wear", None) or {}
+        if not isinstance(wear, dict):
+            raise ScenarioError(f"{p}: [wear] must be a table, got {type(wear).__name__}")
         data.setdefault("base_dir", str(p.parent.resolve()))
-    return scenario_from_dict(data, str(p))
+    return scenario_from_dict(data, str(p)), wear
 
 
 # ---------------------------------------------------------------- the REST variant

@@ -22,6 +22,23 @@ def test_examples_validate():
     assert ding.vehicle.parameter_set == "Ding2022" and ding.profiles.wheel == "LMA"
 
 
+def test_a_wear_table_is_read_apart_from_the_dynamics_scenario(tmp_path):
+    """The examples with a ``[wear]`` table load as dynamics scenarios (``railwear simulate``) without
+    it; ``read_scenario_file`` gives it to ``railwear wear``; a ``wear`` that is not a table is refused."""
+    from backend.physics.scenario import read_scenario_file
+
+    for name in ("ding2022-line.toml", "ding2022-scurve.toml", "lim-metro-line.toml"):
+        scenario, wear = read_scenario_file(EXAMPLES / name)
+        assert load_scenario(EXAMPLES / name).model_dump() == scenario.model_dump()
+        assert wear, name
+    assert read_scenario_file(EXAMPLES / "ding2022-line.toml")[1]["both_directions"] is True
+    assert read_scenario_file(EXAMPLES / "zhou2023-yard.toml")[1] == {}
+    bad = tmp_path / "bad.toml"
+    bad.write_text('wear = "shuttle"\n' + (EXAMPLES / "zhou2023-yard.toml").read_text())
+    with pytest.raises(ScenarioError, match=r"bad.toml: \[wear\] must be a table, got str"):
+        load_scenario(bad)
+
+
 def test_json_round_trip(tmp_path):
     yard = load_scenario(EXAMPLES / "zhou2023-yard.toml")
     p = tmp_path / "s.json"

@@ -27,7 +27,11 @@ def test_the_setup_of_the_example_line():
     scenario, table = _example()
     setup = forecast_setup(scenario, table, to_km=20000.0, report_km=(10000.0, 30000.0), step_km=5000.0,
                            depth_step_mm=0.05)
-    assert [c.name for c in setup.mix.load_cases][-1] == "straight" and len(setup.mix.load_cases) == 8
+    # the example's [wear] table: the car shuttles (every case also reversed), 150 trains a day
+    names = [c.name for c in setup.mix.load_cases]
+    assert len(names) == 16 and names[7] == "straight" and names[8:] == [n + "_rev" for n in names[:8]]
+    assert setup.mix.trains_per_day == 150.0
+    assert len(forecast_setup(scenario, table, both_directions=False).mix.load_cases) == 8
     assert set(setup.initial.wheels) == {(a, s) for a in (1, 2, 3, 4) for s in ("left", "right")}
     assert setup.initial.wheels[(1, "left")].lateral.tolist() == standard_profile("LMA").lateral.tolist()
     assert set(setup.initial.rails) == {(c.site, s) for c in setup.mix.load_cases for s in ("left", "right")}

@@ -439,7 +439,7 @@ def test_cli_wear_ends_out_of_service_where_the_worn_flange_no_longer_fits(tmp_p
     profiles at that mileage written as a report, exit code 0: not an error."""
     root = Path(__file__).resolve().parents[3]
     worn = root / "tests" / "data" / "predicted" / "lma_71714km_axle4_left.whl"
-    text = (root / "examples" / "ding2022-line.toml").read_text()
+    text = (root / "examples" / "ding2022-line.toml").read_text().split("\n[wear]")[0]  # its own load cases below
     sc = tmp_path / "tight.toml"
     sc.write_text(text.replace('wheel = "LMA"', f'wheel = "{worn.as_posix()}"')
                   .replace("flange_back_mm = 1353.0", "flange_back_mm = 1372.0")
@@ -461,3 +461,23 @@ def test_cli_wear_ends_out_of_service_where_the_worn_flange_no_longer_fits(tmp_p
     assert (out_dir / f"{km:.0f}km" / "wheel_axle1_left.whl").is_file()
     assert [s["to_km"] for s in out["mileage_steps"]][-1] == pytest.approx(km, abs=1e-9)
     assert json.loads((out_dir / "wear.json").read_text())["outcome"] == "out_of_service"
+
+
+def test_cli_wear_runs_the_examples_operation_unless_told_one_way(tmp_path, capsys):
+    """examples/ding2022-line.toml's ``[wear]`` table says the car shuttles (``both_directions``): the
+    issue's command without a direction flag runs its 8 load cases both ways (16);
+    ``--one-direction`` runs them one way; the two flags together are refused."""
+    example = Path(__file__).resolve().parents[3] / "examples" / "ding2022-line.toml"
+    base = ["wear", str(example), "--to-km", "1000", "--report-km", "1000", "--synthetic", "--depth-step-mm", "0",
+            "--step-km", "1000", "--json"]
+    counts = {}
+    for flag in ([], ["--one-direction"]):
+        assert main([*base, *flag, "--out", str(tmp_path / (flag[0][2:] if flag else "table"))]) == 0
+        cases = json.loads(capsys.readouterr().out)["load_cases"]
+        counts[tuple(flag)] = len(cases)
+    assert counts == {(): 16, ("--one-direction",): 8}
+    with pytest.raises(SystemExit) as exit_:
+        main([*base, "--both-directions", "--one-direction", "--out", str(tmp_path / "x")])
+    assert exit_.value.code == 2
+    assert "not allowed with argument" in capsys.readouterr().err
+
