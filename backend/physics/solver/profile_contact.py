@@ -67,7 +67,8 @@ class TrackAssembly:
     # "Fundamentals of Rail Vehicle Dynamics", §6): 1.1 m / 65 m ≈ 17 mrad in the R 65 m yard
     # curve, and the 1-car yard runs reach 28 mrad; ±40 mrad holds that with a margin, below the
     # yaw where the lowest-point flange of the measured heavy-haul wheel (tests/data/measured)
-    # on 60E1 loses its gap minimum (table holes from |ψ| = 50 mrad). A wheelset beyond the
+    # on 60E1 loses its gap minimum (table holes from |ψ| = 50 mrad). A pair with such holes at
+    # some |ψ| keeps the rows below it (:func:`yaw_table`). A wheelset beyond its table's
     # range stops the run with an error naming wheel, rail, side and range (no clamping: the
     # lead and the flange gap grow with ψ, a clamp would hide the very contact that guides).
     yaw_max: float = 0.04
@@ -394,16 +395,19 @@ def profile_contact(
         used[:aug.shape[2]] |= np.any(aug[..., L.T_VALID] > 0.5, axis=(0, 1))
     if not used.any():
         used[0] = True
-    npsi, ny = tables[0][1].shape[:2]
+    # a table's yaw range can be shorter than the assembly's (yaw_table): each row of ``data`` holds
+    # its table's own (npsi, ny, kk, NTF) block, zero-padded to the longest
     kk = int(used.sum())
     header = np.zeros((len(tables), L.NTH))
-    data = np.zeros((len(tables), npsi * ny * kk * L.NTF))
+    data = np.zeros((len(tables), max(aug.shape[0] * aug.shape[1] for _t, aug in tables) * kk * L.NTF))
     for i, (t, aug) in enumerate(tables):
+        npsi, ny = aug.shape[:2]
         full = np.zeros((npsi, ny, kmax, L.NTF))
         full[:, :, :aug.shape[2]] = aug
         header[i] = (t.y[0], t.y[1] - t.y[0], float(ny), float(kk), float(L.NTF), t.yaw[0],
                      t.yaw[1] - t.yaw[0] if npsi > 1 else 1.0, float(npsi))
-        data[i] = np.ascontiguousarray(full[:, :, used, :]).reshape(-1)
+        block = np.ascontiguousarray(full[:, :, used, :]).reshape(-1)
+        data[i, :block.size] = block
     cp = np.zeros(L.NCP)
     cp[L.CP_MODEL] = 1
     cp[L.CP_CREEP] = CREEP_LAWS[creep]
@@ -570,23 +574,42 @@ def yaw_table(track, side: str, assembly: TrackAssembly, wheel, rail) -> G.Wheel
 
     Each node is the contact module's lowest-point search at zero roll and the reference axle
     height (the nodes of :func:`~backend.physics.contact.geometry.wheel_rail_yaw_table`), up to
-    ``max_points`` points per node in the first slots. Raises :class:`ProfilePairError` naming
-    wheel, rail, side, yaw and y range where, inside the climb limit, nodes without contact lie
-    between nodes with contact (:func:`check_table_continuity`); nodes without contact towards
-    the ends of the y range (the wheel off the rail head) take the nearest node's points of
-    their yaw row (the kernel stops the run as derailed before it reads them).
+    ``max_points`` points per node in the first slots. A yaw row where, inside the climb limit,
+    nodes without contact lie between nodes with contact (:func:`check_table_continuity`) ends
+    the table's yaw range: the table keeps the rows with |ψ| below that row's (symmetric about ψ = 0),
+    and a wheelset yawing beyond them stops its run as ``yaw_out_of_range`` naming that range
+    (e.g. a very high worn flange whose lowest point at the ±40 mrad rows jumps from the hollow's
+    field-side edge to the flange with no interior gap minimum in between, while its runs yaw by
+    a few mrad). Raises :class:`ProfilePairError` naming wheel, rail, side, yaw and y range when
+    the zero-yaw row itself has a hole. Nodes without contact towards the ends of the y range
+    (the wheel off the rail head) take the nearest node's points of their yaw row (the kernel
+    stops the run as derailed before it reads them).
     """
     if side not in ("left", "right"):
         raise ValueError(f"side must be 'left' or 'right'; got {side!r}")
     ys = G._shift_grid(assembly.y_max, assembly.step)
     psis = G._shift_grid(assembly.yaw_max, assembly.yaw_step)
     pts = np.zeros((psis.size, ys.size, assembly.max_points, G.NFIELD))
+    holed: dict[int, ProfilePairError] = {}
     for j, psi in enumerate(psis):
         raw, nres = G._raw_wheel_table(track, side, ys, float(psi), assembly.max_points, 2e-3, assembly.prominence)
         pts[j] = raw
-        check_table_continuity(_ZeroYaw(side, ys, raw), wheel, rail, assembly.climb_limit, yaw=float(psi))
+        try:
+            check_table_continuity(_ZeroYaw(side, ys, raw), wheel, rail, assembly.climb_limit, yaw=float(psi))
+        except ProfilePairError as exc:
+            holed[j] = exc
+            continue
         have = np.flatnonzero(nres > 0)
         for i in np.flatnonzero(nres == 0):
             pts[j, i] = raw[have[np.argmin(np.abs(have - i))]]
+    centre = int(np.argmin(np.abs(psis)))
+    if centre in holed:
+        raise holed[centre]
+    # symmetric about ψ = 0, as the grid (the branch colouring mirrors the left wheel's nodes)
+    m = 0
+    while centre - m - 1 >= 0 and centre + m + 1 < psis.size and not {centre - m - 1, centre + m + 1} & holed.keys():
+        m += 1
+    lo, hi = centre - m, centre + m
     sd = track._sides[side]
-    return G.WheelRailYawTable(side, ys, psis, pts, sd.wheel.source, sd.rail.source)
+    return G.WheelRailYawTable(side, ys, psis[lo:hi + 1].copy(), pts[lo:hi + 1].copy(), sd.wheel.source,
+                               sd.rail.source)

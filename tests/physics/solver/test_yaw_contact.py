@@ -200,3 +200,29 @@ def test_zero_yaw_tables_stay_available():
     c = _points(yawed, 1, 0.008, 0.03)
     lead = c[c[:, L.T_VALID] > 0.5, L.T_LEAD]  # the flange point, in whichever slot its branch has
     assert lead.max() > 0.01  # ≈ r tan δ ψ = 0.43 m · 2.6 · 0.03 ≈ 34 mm on the flange
+
+
+def test_a_yaw_row_with_a_hole_ends_that_tables_yaw_range():
+    """The measured heavy-haul wheel (tests/data/measured/worn_high_mileage.prw) on 60E1 has contact
+    at every y of the ±45 mrad rows but not of the ±50 mrad rows (its lowest point jumps from tread to
+    flange with no gap minimum between). With a ±60 mrad assembly its tables keep ±45 mrad (a run
+    yawing beyond stops as yaw_out_of_range, named by the table header), the S1002 wheelset's keep
+    ±60 mrad, and the trimmed tables interpolate exactly as tables built for ±45 mrad alone."""
+    from backend.physics.profiles import read_profile
+
+    hh = read_profile(ROOT / "tests" / "data" / "measured" / "worn_high_mileage.prw", kind="wheel")
+    s1002 = _one(standard_profile("S1002"))
+    rail = _one(standard_profile("60E1"))
+    mixed, index = profile_contact([(s1002, s1002), (hh, hh)], rail, rail, TrackAssembly(yaw_max=0.06))
+    alone = profile_contact([(hh, hh)], rail, rail, TrackAssembly(yaw_max=0.045))[0]
+    h = mixed.table_header
+    assert h[:, L.TH_NYAW].tolist() == [25.0, 25.0, 19.0, 19.0]
+    assert h[2:, L.TH_YAW0] == pytest.approx([-0.045, -0.045], abs=1e-12)
+    assert index[1].tolist() == [2.0, 3.0]
+    for side in (0, 1):
+        np.testing.assert_array_equal(h[2 + side], alone.table_header[side])
+        n = alone.table_data.shape[1]
+        np.testing.assert_array_equal(mixed.table_data[2 + side, :n], alone.table_data[side])
+        assert not mixed.table_data[2 + side, n:].any()
+        for y, yaw in ((0.0, 0.0), (0.008, 0.044), (-0.009, -0.031)):
+            np.testing.assert_array_equal(_points(mixed, 2 + side, y, yaw), _points(alone, side, y, yaw))
