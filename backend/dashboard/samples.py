@@ -118,14 +118,17 @@ def sample_evaluator(case: Any, profile: Any) -> Any:
 def seed_sample_sweep(session_factory: Any, *, speeds_kmh: tuple[float, ...] = (5, 10, 15, 20, 25),
                       states: tuple[str, ...] = ("new-new", "new-worn", "worn-worn"), seed: int = 1,
                       trigger: str = "sample", cars: int | None = None, seeds: int = 1,
-                      percentile: float | None = None, sensitivity: bool = False) -> int:
+                      percentile: float | None = None, sensitivity: bool = False,
+                      friction: tuple[tuple[str, ...], tuple[float, ...]] | None = None) -> int:
     """A decided sweep on ``zhou2023-yard`` with one stored run per (state, speed, seed); its id
     (``trigger="demo"`` stands for the demo's reduced sweep). ``seeds`` > 1 runs seeds 0 .. seeds-1
-    (each adds 1 ms to the pulse), ``percentile`` decides on that percentile over them and
-    ``sensitivity`` fills the decisions' sensitivity rows (:func:`sample_evaluator`'s effects)."""
+    (each adds 1 ms to the pulse), ``percentile`` decides on that percentile over them,
+    ``sensitivity`` fills the decisions' sensitivity rows (:func:`sample_evaluator`'s effects) and
+    ``friction`` (states, shares) gives each seed its friction state (recorded; the sample's pulse
+    does not depend on it)."""
     from backend.decisions.models import Sweep
     from backend.decisions.service import write_decision
-    from backend.physics.assessment.sweep import make_request, run_sweep
+    from backend.physics.assessment.sweep import make_request, run_sweep, sweep_friction_mix
     from backend.physics.scenario import load_scenario
     from backend.simulations.recording import RecordingPolicy
     from backend.simulations.service import store_run
@@ -133,7 +136,8 @@ def seed_sample_sweep(session_factory: Any, *, speeds_kmh: tuple[float, ...] = (
     scenario = load_scenario(SCENARIO)
     overrides = {} if percentile is None else {"decision_statistic": "percentile", "decision_percentile": percentile}
     request = make_request(scenario, [v / 3.6 for v in speeds_kmh], states=list(states), seeds=seeds,
-                           profile="zhou2023", overrides=overrides or None)
+                           profile="zhou2023", overrides=overrides or None,
+                           friction=None if friction is None else sweep_friction_mix(*friction))
     result = run_sweep(request, sample_evaluator, max_workers=1)
     if sensitivity:
         from backend.physics.assessment.sensitivity import with_sensitivity

@@ -31,8 +31,9 @@ def site(tmp_path_factory):
     engine = make_engine(settings.database_url)
     factory = make_session_factory(engine)
     sweep_id = seed_sample_sweep(factory, states=("new-new", "new-worn"), seeds=5, percentile=95.0, sensitivity=True)
+    mixed_id = seed_sample_sweep(factory, states=("new-new",), seeds=5, friction=(("dry", "wet"), (0.6, 0.4)))
     with serve(create_app(settings)) as url:
-        yield {"url": url, "sweep_id": sweep_id}
+        yield {"url": url, "sweep_id": sweep_id, "mixed_id": mixed_id}
     engine.dispose()
 
 
@@ -56,6 +57,7 @@ def test_seed_distribution_and_tornado_are_drawn(site, tmp_path, artifact_dir):
         assert by["seeds"]["meta"]["criterion"] == "q_over_p_over_limit_s"  # the governing criterion
         at20 = sorted(y for x, y in zip(by["seeds"]["x"], by["seeds"]["y"], strict=True) if abs(x - 20) <= 1)
         assert at20 == pytest.approx([12.0, 13.0, 14.0, 15.0, 16.0], abs=0.6)  # ms, 1 ms per seed
+        assert by["seeds"]["text"][:5] == [f"seed {k}" for k in range(5)]  # no friction states named
         stat = dict(zip(by["statistic"]["x"], by["statistic"]["y"], strict=True))
         assert stat[20] == pytest.approx(15.8, abs=0.6) and stat[15] == pytest.approx(11.8, abs=0.6)
         assert by["statistic"]["name"] == "95th percentile of 5 seeds"
@@ -85,3 +87,23 @@ def test_seed_distribution_and_tornado_are_drawn(site, tmp_path, artifact_dir):
         shutil.copy2(path, artifact_dir / "speed-statistics.png")
         assert errors == [], errors
         browser.close()
+
+
+def test_each_seed_names_its_friction_state(site):
+    """A sweep over friction states (dry / wet at 0.6 / 0.4): each seed's point names the state it ran
+    (``FrictionMix.state_of`` of seeds 0-4)."""
+    from playwright.sync_api import sync_playwright
+
+    from backend.physics.assessment.sweep import FrictionMix
+
+    mix = FrictionMix(("dry", "wet"), (0.6, 0.4))
+    assert {mix.state_of(k) for k in range(5)} == {"dry", "wet"}
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1366, "height": 768})
+        page.goto(f"{site['url']}/static/speed.html?sweep={site['mixed_id']}", wait_until="domcontentloaded")
+        page.wait_for_selector("body[data-ready='true']", timeout=20000)
+        seeds = page.evaluate("() => document.getElementById('seed-chart').data.find((t) => t.meta.panel === 'seeds')")
+        assert seeds["text"][:5] == [f"seed {k}, {mix.state_of(k)}" for k in range(5)]
+        browser.close()
+
