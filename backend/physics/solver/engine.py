@@ -321,7 +321,7 @@ def _flange_state(model: TrainModel, contact: ContactSetup, line: LineSamples, q
 
 def time_step_bound(model: TrainModel, contact: ContactSetup, line: LineSamples, s_ref: float, v: float,
                     q0: np.ndarray | None = None, load_factor: float = 2.0,
-                    creep_damping: str = "explicit") -> dict:
+                    creep_damping: str = "explicit", rail_contact: tuple[float, float] | None = None) -> dict:
     """Stability bound of Zhai's method for this model at speed v.
 
     The stiffest modes of the model are local to a wheelset: its contact with the lumped
@@ -332,6 +332,9 @@ def time_step_bound(model: TrainModel, contact: ContactSetup, line: LineSamples,
     N^{2/3}, so the bound is scaled by ``load_factor^{-1/3}`` to cover wheel loads up to
     ``load_factor`` times static. With ``creep_damping="implicit"`` the bound is that of the
     step the kernel takes: accelerations filtered by (I + κΔt M⁻¹C)⁻¹ (:func:`kernel.creep_filter`).
+    On a flexible track the contact-on-rail-modes bound (:func:`_flexible_contact_bound`) does not
+    depend on the creep treatment: ``rail_contact`` = (``rail_contact_bound_s``,
+    ``rail_contact_omega_rad_s``) of an earlier call at the same state reuses it.
     """
     if q0 is None:
         q0 = static_state(model, contact, line, s_ref, v)
@@ -352,8 +355,10 @@ def time_step_bound(model: TrainModel, contact: ContactSetup, line: LineSamples,
     if model.track.on:
         # the damped bound above holds the flexible rails (the creep damping acts on the wheelset);
         # the contact mode on the rails' modes bounds the step too (ω Δt < 2, Zhai 1996)
-        und, omega = _flexible_contact_bound(model, contact, line, q0, s_ref, v)
+        und, omega = rail_contact if rail_contact is not None else \
+            _flexible_contact_bound(model, contact, line, q0, s_ref, v)
         best["rail_contact_bound_s"] = und
+        best["rail_contact_omega_rad_s"] = omega
         if und < best["time_step_bound_s"]:
             best["time_step_bound_s"] = und
             best["omega_max_rad_s"] = omega

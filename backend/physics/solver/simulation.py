@@ -456,7 +456,10 @@ def simulate(
         else:
             creep_damping = "explicit" if explicit_dt * IMPLICIT_MIN_GAIN >= DEFAULT_MAX_STEP else "implicit"
     if creep_damping == "implicit" or scenario.solver.creep_damping != "auto":
-        stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping=creep_damping)
+        rail = None if scenario.solver.creep_damping != "auto" or "rail_contact_bound_s" not in stab else \
+            (stab["rail_contact_bound_s"], stab["rail_contact_omega_rad_s"])
+        stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping=creep_damping,
+                               rail_contact=rail)
     if dt is None:
         # the implicit creep treatment keeps its validated cap; max_time_step_s lifts the explicit one
         cap = IMPLICIT_MAX_STEP if creep_damping == "implicit" else (

@@ -135,3 +135,22 @@ def test_cli_simulate_track_flag(tmp_path, capsys):
     # the standing train's air gap is the nominal one less the wear allowance: the rails' static
     # deflection under the axles is part of the standing state, not a closing of the gap
     assert s["min_air_gap_mm"] == pytest.approx(s["lim"]["max_air_gap_mm"], abs=0.2)
+
+
+def test_the_rail_contact_bound_is_linearised_once(monkeypatch):
+    """With ``creep_damping = "auto"`` the step bound is taken for explicit and then, at low speed,
+    for implicit creep damping; the flexible rails' contact bound (the same for both) is linearised once."""
+    from backend.physics.solver import engine
+
+    calls = []
+    real = engine._flexible_contact_bound
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(engine, "_flexible_contact_bound", counted)
+    res = simulate(_yard(), cars=1, speed_kmh=5.0, irregularity="none", track="flexible", max_simulated_time_s=0.01)
+    assert res.summary["outcome"]["status"] == "completed"
+    assert res.summary["stability"]["creep_damping"] == "implicit"
+    assert len(calls) == 1
