@@ -106,7 +106,7 @@ def test_decisions_whose_inputs_changed_are_recomputed(embedded_stack, second_wo
         r = c.post("/api/v1/sweeps", json={"scenario": {"scenario": body}, "speeds_kmh": [10.0, 15.0],
                                            "evaluator": "tests.service.fake_engine:slow_evaluator"})
         assert r.status_code == 202, r.text
-        wait_job(c, r.json()["job_url"], timeout_s=60)
+        wait_job(c, r.json()["job_url"], timeout_s=180)
         first = c.get(r.json()["result_url"]).json()
         embedded_stack.celery.send_task("schedule.recompute_decisions", queue=embedded_stack.settings.queue)
         time.sleep(2.0)
@@ -116,7 +116,7 @@ def test_decisions_whose_inputs_changed_are_recomputed(embedded_stack, second_wo
             row.body = {**row.body, "friction": {"left": 0.3, "right": 0.3}}
             s.commit()
         embedded_stack.celery.send_task("schedule.recompute_decisions", queue=embedded_stack.settings.queue)
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 180  # generous: a loaded 2-core machine runs the re-sweep's cases slowly
         while True:
             with embedded_stack.session_factory() as s:
                 again = s.scalar(select(Sweep).where(Sweep.line_name == "ding2022-line", Sweep.id > first["id"]))
