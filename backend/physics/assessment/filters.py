@@ -51,8 +51,10 @@ def lowpass(values, sample_rate: float, cutoff: float = FORCE_CUTOFF, order: int
     Notes
     -----
     ``scipy.signal.sosfiltfilt`` with a Butterworth design: magnitude response
-    |H(f)|² = 1 / (1 + (f/f_c)^{2n})² (two passes), zero phase. Records shorter than the
-    filter's padding length are filtered with a shortened pad.
+    |H(f)|² = 1 / (1 + (f/f_c)^{2n})² (two passes), zero phase. The record is extended at
+    both ends by its mirror image over about three cut-off periods, so a sample at either end is
+    filtered like one inside the record. Records shorter than the pad are filtered with a
+    shortened pad.
     """
     arr = np.asarray(values, dtype=float)
     if not np.isfinite(sample_rate) or sample_rate <= 0:
@@ -64,8 +66,12 @@ def lowpass(values, sample_rate: float, cutoff: float = FORCE_CUTOFF, order: int
         return arr.copy()
     sos = _signal.butter(order, cutoff / nyquist, btype="low", output="sos")
     n = arr.shape[-1]
-    padlen = min(3 * (2 * len(sos) + 1), n - 1)
-    return _signal.sosfiltfilt(sos, arr, axis=-1, padlen=padlen)
+    # the pad covers the impulse response (about three periods of the cut-off); an even
+    # (mirror) extension, because the odd one (scipy's default) makes the filtered signal pass
+    # through the raw end sample exactly: a spike in the last sample would leave the "filtered"
+    # record unattenuated and decide a criterion
+    padlen = min(max(3 * (2 * len(sos) + 1), int(np.ceil(3.0 * sample_rate / cutoff))), n - 1)
+    return _signal.sosfiltfilt(sos, arr, axis=-1, padlen=padlen, padtype="even")
 
 
 def sliding_mean_over_distance(values, distance, window: float = 2.0) -> np.ndarray:

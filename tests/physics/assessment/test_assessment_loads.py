@@ -97,6 +97,22 @@ def test_sliding_mean_needs_motion():
         sliding_mean_over_distance([1.0, 2.0, 3.0], [0.0, 0.0, 1.0])
 
 
+def test_lowpass_attenuates_a_spike_in_the_last_sample_as_one_inside():
+    """EN 14363:2016 filters wheel-rail forces at 20 Hz so that single-sample spikes do not decide a
+    criterion. A one-sample drop of 60 kN from 63.8 kN (as a contact-point jump gives) at the record's
+    last sample is attenuated like the same drop in the middle, within 25 %; an odd extension of
+    the record (scipy's default) would keep the raw 3.8 kN at the end."""
+    fs = 476.19
+    p = np.full(4000, 63.8e3)
+    mid, end = p.copy(), p.copy()
+    mid[2000] -= 60e3
+    end[-1] -= 60e3
+    drop_mid = 63.8e3 - lowpass(mid, fs, 20.0)[2000]
+    drop_end = 63.8e3 - lowpass(end, fs, 20.0)[-1]
+    assert drop_mid < 10e3  # the filter removes most of a one-sample spike
+    assert drop_end == pytest.approx(drop_mid, rel=0.25)
+
+
 def test_lowpass_passes_below_and_blocks_above_cutoff():
     """20 Hz zero-phase Butterworth: 2 Hz kept within 0.1 %, 200 Hz attenuated by > 99.9 %, no phase shift."""
     fs = 2000.0
