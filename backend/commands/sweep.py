@@ -1,7 +1,7 @@
 """``railwear sweep``: speed sweep over wear states and irregularity seeds, with the speed decision.
 
 ``railwear sweep SCENARIO --speeds 5,10,15,20,25 [--cars N] [--states new-new,new-worn,worn-worn]
-[--seeds 3] [--seed-start 0] [--percentile 95 [--max-seeds M]] [--resolve-kmh 1]
+[--seeds 3] [--seed-start 0] [--percentile 95] [--sequential] [--max-seeds M] [--resolve-kmh 1]
 [--friction-states dry,wet [--friction-shares 0.9,0.1]] [--sensitivity [--sensitivity-seeds 1]] [--profile zhou2023] [--track lumped|flexible]
 [--override KEY=VALUE ...] [--workers N] --json``
 
@@ -10,7 +10,8 @@ The decision rule: by default a speed holds when every seed holds (the worst of 
 seeds instead, with the sequential seed rule: seeds ``K .. K+N-1`` and the next N must give
 the same safe speed (and so must both together); otherwise N doubles, up to ``--max-seeds``
 per set (default 4 N), after which the decision is ``resolved: false`` with the reason and no
-safe speed. ``--resolve-kmh R`` bisects between the last safe and the first failing speed of
+safe speed. ``--sequential`` applies the same sequential rule to the profile's own statistic
+(the worst of the seeds by default). ``--resolve-kmh R`` bisects between the last safe and the first failing speed of
 the grid until they are R km/h apart, each bisection speed on the decision's seeds.
 ``--friction-states`` with several states gives each seed one of them, drawn by
 ``--friction-shares`` (``FrictionMix``): the decision's statistic is then over the share-weighted
@@ -200,8 +201,9 @@ def _sweep(args) -> int:
             raise ValueError(f"--resolve-kmh must be a number > 0 (km/h), got {args.resolve_kmh:g}")
         if args.sensitivity_seeds < 1:
             raise ValueError(f"--sensitivity-seeds must be >= 1, got {args.sensitivity_seeds}")
-        if args.max_seeds is not None and args.percentile is None:
-            raise ValueError("--max-seeds applies to the sequential seed rule of --percentile; give --percentile too")
+        sequential = args.sequential or args.percentile is not None
+        if args.max_seeds is not None and not sequential:
+            raise ValueError("--max-seeds applies to the sequential seed rule; give --sequential or --percentile too")
         if args.max_seeds is not None and args.max_seeds < args.seeds:
             raise ValueError(f"--max-seeds ({args.max_seeds}) must be >= --seeds ({args.seeds})")
         if args.percentile is not None:
@@ -224,7 +226,7 @@ def _sweep(args) -> int:
         print(f"{prog}: {exc}", file=sys.stderr)
         return 2
     try:
-        result = run_sweep(request, evaluator, max_workers=args.workers, sequential=args.percentile is not None,
+        result = run_sweep(request, evaluator, max_workers=args.workers, sequential=sequential,
                            max_seeds=args.max_seeds,
                            resolve=None if args.resolve_kmh is None else args.resolve_kmh / 3.6)
     except AssessmentError as exc:
@@ -275,8 +277,11 @@ def register(subparsers) -> None:
     p.add_argument("--percentile", type=float, default=None, metavar="P",
                    help="decide on the P-th percentile over the seeds (0 < P <= 100, e.g. 95) with the "
                         "sequential seed rule (default: the worst seed decides)")
+    p.add_argument("--sequential", action="store_true",
+                   help="the sequential seed rule on the profile's own statistic: seeds K .. K+N-1 and the next N "
+                        "must give the same safe speed, else N doubles up to --max-seeds (implied by --percentile)")
     p.add_argument("--max-seeds", type=int, default=None, metavar="M",
-                   help="with --percentile: largest seed set of the sequential rule (default 4 N)")
+                   help="with --sequential or --percentile: largest seed set of the sequential rule (default 4 N)")
     p.add_argument("--resolve-kmh", type=float, default=None, metavar="R",
                    help="bisect the boundary speed to R km/h after the grid (default: the grid only)")
     p.add_argument("--track", choices=TRACK_MODEL_NAMES, default=None,

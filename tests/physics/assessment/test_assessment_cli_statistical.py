@@ -44,6 +44,21 @@ def test_unresolved_decision_in_table_and_json(capsys):
     assert "decision: not resolved (95th percentile of 4 seeds): the sequential seed rule did not settle" in out.out
 
 
+def test_sequential_rule_on_the_worst_of_seeds(capsys):
+    """--sequential without --percentile: the profile's own statistic (the maximum) over two disjoint
+    seed sets; the drifting evaluator's sets never agree, so the decision is not resolved."""
+    code, out = _sweep(["--evaluator", DRIFT, "--sequential", "--max-seeds", "2", "--json"], capsys)
+    assert code == 0, out.err
+    d = json.loads(out.out)["states"]["new-new"]["decision"]
+    assert (d["statistic"], d["percentile"], d["resolved"], d["safe_speed_kmh"]) == ("maximum", None, False, None)
+    assert "did not settle" in d["unresolved_reason"]
+    code, out = _sweep(["--evaluator", CURVE, "--seeds", "2", "--sequential", "--json"], capsys)
+    assert code == 0, out.err
+    d = json.loads(out.out)["states"]["new-new"]["decision"]
+    assert (d["statistic"], d["resolved"], d["seeds"]) == ("maximum", True, 4)
+    assert [s["seeds"] for s in d["seed_sets"]] == [[0, 1], [2, 3]]
+
+
 def test_default_is_worst_of_seeds(capsys):
     code, out = _sweep(["--evaluator", CURVE, "--seeds", "3", "--json"], capsys)
     assert code == 0
@@ -63,7 +78,7 @@ def test_default_is_worst_of_seeds(capsys):
         (["--seed-start", "-1"], "--seed-start must be >= 0"),
         (["--seeds", "0", "--seed-start", "5"], "seeds must be >= 1"),
         (["--percentile", "95", "--seeds", "4", "--max-seeds", "2"], "--max-seeds (2) must be >= --seeds (4)"),
-        (["--max-seeds", "8"], "give --percentile too"),
+        (["--max-seeds", "8"], "give --sequential or --percentile too"),
         (["--friction-states", "icy"], "--friction-states: unknown friction state 'icy'; accepted: dry, wet, lubricated"),
         (["--friction-states", "dry,dry"], "--friction-states: repeated friction state"),
         (["--friction-states", "dry,wet", "--friction-shares", "0.9"], "--friction-shares: 1 share(s) for 2"),
