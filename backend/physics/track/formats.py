@@ -162,6 +162,14 @@ class LineFormatError(ValueError):
         out.errors = list(errors)
         return out
 
+    def __reduce__(self):  # keep the fields through pickling (sweep worker processes, Celery)
+        return (_rebuild_line_format_error, (type(self), self.reason, self.row, self.column, self.source),
+                {"errors": self.errors})
+
+
+def _rebuild_line_format_error(cls, reason, row, column, source):
+    return cls(reason, row=row, column=column, source=source)
+
 
 def _decode(data: bytes | str, source: str) -> str:
     if isinstance(data, bytes | bytearray):

@@ -66,6 +66,9 @@ class LineValidationError(ValueError):
         self.reason = reason
         super().__init__(f"section {section} ({field}): {reason}")
 
+    def __reduce__(self):  # keep the fields through pickling (sweep worker processes, Celery)
+        return (type(self), (self.section, self.field, self.reason))
+
 
 @dataclass(frozen=True)
 class Section:

@@ -115,6 +115,9 @@ class LoadCaseRunStopped(LoadCaseSimulationError, LoadCaseProfileError):
         super().__init__(message)
         self.measure = measure
 
+    def __reduce__(self):  # a worker process raises it: it must unpickle with its measure
+        return (type(self), (str(self), self.measure))
+
 
 def _failed(case: LoadCase, exc: ValueError) -> LoadCaseSimulationError:
     """The error with the load case it came from in front (the scenario's checks of a worn pair
