@@ -29,7 +29,7 @@ def test_changed_inputs_are_submitted_once_and_failures_end_the_retries(db_sessi
     line = f"upkeep-{uuid.uuid4().hex[:8]}"
     sc = scenario_row(db_session)
     decided = _decided_sweep(db_session, line, sc)
-    monkeypatch.setattr(decisions_scheduled, "inputs_digest", lambda doc, sweep: "digest-now")
+    monkeypatch.setattr(decisions_scheduled, "inputs_digest", lambda doc, sweep, friction=None: "digest-now")
     monkeypatch.setattr(decisions_scheduled, "scenario_dict", lambda session, row, data_dir: {})
     submitted: list[Sweep] = []
 

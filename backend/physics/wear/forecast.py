@@ -271,7 +271,7 @@ def split_by_friction(mix: OperatingMix, shares: Mapping[str, float]) -> Operati
                 passes[new] = passes.get(new, 0.0) + n * w
         # the trip's length stays that of the unsplit cases
         routes.append(Route(r.name, r.share, passes, mix.route_length_km(r)))
-    return OperatingMix(cases, routes, mix.trains_per_day, mix.axles_per_train, mix.vehicle_km_per_day)
+    return OperatingMix(cases, routes, mix.trains_per_day, mix.axles_per_train, mix.vehicle_km_per_day, mix.runs_per_trip)
 
 
 def sub_mix(mix: OperatingMix, names: Sequence[str]) -> OperatingMix:
@@ -283,7 +283,7 @@ def sub_mix(mix: OperatingMix, names: Sequence[str]) -> OperatingMix:
         raise OperatingMixError(f"unknown load case(s) {missing}; known: {list(cases)}")
     chosen = [cases[n] for n in names]
     return OperatingMix(chosen, [Route("one", 1.0, {c.name: 1.0 for c in chosen})], mix.trains_per_day,
-                        mix.axles_per_train, mix.vehicle_km_per_day)
+                        mix.axles_per_train, mix.vehicle_km_per_day, mix.runs_per_trip)
 
 
 __all__ = ["N_AXLES", "TRAFFIC_KEYS", "ForecastSetup", "forecast_setup", "split_by_friction", "start_diameter",

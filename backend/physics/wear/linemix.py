@@ -6,7 +6,9 @@ longest straight is simulated — at most ``max_straight_m`` — and its rate pe
 for every straight metre of the line; one rail site ``straight``). The route is the whole
 line once per trip; with ``both_directions`` every case is also run ``reverse`` and the trip
 is a round trip — for explicit ``[[wear.load_cases]]`` too (each route's passes are
-repeated for the ``_rev`` cases and its ``length_km`` doubled).
+repeated for the ``_rev`` cases and its ``length_km`` doubled). ``trains_per_day`` counts
+train runs over the line, so a round trip is two of them: a rail site still sees
+``trains_per_day × axles_per_train`` axle passages a day, half of them each way.
 
 ``mix_from_config(table, line)`` reads the optional ``[wear]`` table of a scenario file::
 
@@ -94,7 +96,7 @@ def mix_from_line(line, *, both_directions: bool = False, trains_per_day: float 
     trip_km = (end0 - start0) / 1000.0 * (2 if both_directions else 1)
     routes = [Route("line", 1.0, {c.name: 1.0 for c in cases}, length_km=trip_km)]
     return OperatingMix(cases, routes, trains_per_day=trains_per_day, axles_per_train=axles_per_train,
-                        vehicle_km_per_day=vehicle_km_per_day)
+                        vehicle_km_per_day=vehicle_km_per_day, runs_per_trip=2 if both_directions else 1)
 
 
 def _reversed(cases: list[LoadCase]) -> list[LoadCase]:
@@ -137,4 +139,4 @@ def mix_from_config(table: Mapping | None, line, *, both_directions: bool | None
         cases += _reversed(cases)
         routes = [Route(r.name, r.share, {**r.passes, **{c + "_rev": n for c, n in r.passes.items() if c in known}},
                         None if r.length_km is None else 2.0 * float(r.length_km)) for r in routes]
-    return OperatingMix(cases, routes, **traffic)
+    return OperatingMix(cases, routes, **traffic, runs_per_trip=2 if bd else 1)

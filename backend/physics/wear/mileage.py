@@ -147,6 +147,10 @@ class OperatingMix:
     trains_per_day: float = 0.0
     axles_per_train: int = 4
     vehicle_km_per_day: float | None = None
+    #: Train runs over the line in one trip of a route: 2 for a round trip (``both_directions``).
+    #: ``trains_per_day`` counts runs, so a rail site passed once each way per round trip sees
+    #: ``trains_per_day × axles_per_train`` axle passages a day, as in one direction.
+    runs_per_trip: int = 1
 
     def __post_init__(self):
         names = [c.name for c in self.load_cases]
@@ -164,6 +168,8 @@ class OperatingMix:
                     raise OperatingMixError(f"route {r.name!r}: passes of {c!r} must be >= 0")
         if sum(r.share for r in self.routes) <= 0:
             raise OperatingMixError("route shares sum to zero")
+        if self.runs_per_trip < 1:
+            raise OperatingMixError(f"runs_per_trip must be >= 1, got {self.runs_per_trip}")
 
     @property
     def cases(self) -> dict[str, LoadCase]:
@@ -197,7 +203,7 @@ class OperatingMix:
         out = dict.fromkeys(self.cases, 0.0)
         for s, r in zip(shares, self.routes, strict=True):
             for c, n in r.passes.items():
-                out[c] += self.trains_per_day * self.axles_per_train * s * n
+                out[c] += self.trains_per_day / self.runs_per_trip * self.axles_per_train * s * n
         return out
 
 

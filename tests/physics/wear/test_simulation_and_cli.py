@@ -204,6 +204,26 @@ def test_explicit_load_cases_honour_both_directions():
     assert set(one_way.cases) == {"S"} and one_way.traversals_per_km()["S"] == pytest.approx(1 / 0.68)
 
 
+def test_a_shuttle_passes_each_rail_site_trains_per_day_times_axles_a_day():
+    """``trains_per_day`` counts train runs over the line (README: ``trains_per_day`` ×
+    ``axles_per_train`` axle passages a day): a shuttle's round trip is two runs, so each rail
+    site sees the same passages a day as one way, half of them in each direction."""
+    from backend.physics.track import line_by_name
+
+    line = line_by_name("ding2022-line")
+    traffic = {"trains_per_day": 150.0, "axles_per_train": 24, "vehicle_km_per_day": 400.0}
+    one_way = mix_from_line(line, both_directions=False, **traffic).axle_passages_per_day()
+    shuttle = mix_from_line(line, both_directions=True, **traffic).axle_passages_per_day()
+    for name, per_day in one_way.items():
+        assert per_day == pytest.approx(150 * 24)
+        assert shuttle[name] + shuttle[name + "_rev"] == pytest.approx(150 * 24)
+        assert shuttle[name] == pytest.approx(shuttle[name + "_rev"])
+    explicit = mix_from_config({**traffic, "both_directions": True, "load_cases": [
+        {"name": "S", "site": "S", "start_chainage_m": 2730.0, "end_chainage_m": 3430.0, "length_m": 680.0}]}, line)
+    passes = explicit.axle_passages_per_day()
+    assert passes["S"] + passes["S_rev"] == pytest.approx(150 * 24)
+
+
 def test_cli_wear_synthetic_writes_miniprof_and_json(tmp_path, capsys):
     """``railwear wear SCENARIO --to-km … --out DIR --json`` (synthetic load cases): the JSON
     contract per report km per wheel, the forecast, and MiniProf files that
