@@ -51,15 +51,9 @@ def _report_km(text: str) -> list[float]:
     return values
 
 
-def _read(path: str):
-    from backend.physics.scenario import read_scenario_file
-
-    return read_scenario_file(path)
-
-
 def _handler(args: argparse.Namespace) -> int:
     from backend.physics.profiles.writers import write_miniprof
-    from backend.physics.scenario import ScenarioError
+    from backend.physics.scenario import ScenarioError, read_scenario_file
     from backend.physics.wear import WheelLimits
     from backend.physics.wear.forecast import forecast_setup
     from backend.physics.wear.laws import UnknownWearLaw
@@ -68,7 +62,7 @@ def _handler(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     try:
-        scenario, cfg = _read(args.scenario)
+        scenario, cfg = read_scenario_file(args.scenario)
         setup = forecast_setup(
             scenario, cfg, law=args.law, scale=args.scale,
             traffic={"trains_per_day": args.trains_per_day, "vehicle_km_per_day": args.vehicle_km_per_day},

@@ -32,14 +32,6 @@ def sweep_provenance(sweep: Sweep) -> dict[str, Any]:
             "demo": sweep.trigger == DEMO_TRIGGER, "created_at": sweep.created_at, "decided_at": sweep.decided_at}
 
 
-def sweep_scenario_doc(session: Session, scenario_row: Any, data_dir: Any) -> dict[str, Any]:
-    """The scenario mapping every case of a sweep runs (each case on its seed's friction state when the
-    request names friction states: :func:`sweep_friction`)."""
-    from backend.simulations.service import scenario_dict
-
-    return scenario_dict(session, scenario_row, data_dir)
-
-
 def sweep_friction(params: dict[str, Any] | None) -> Any:
     """The sweep's friction dimension (``FrictionMix``) from its job params, or None."""
     from backend.physics.assessment.sweep import sweep_friction_mix
@@ -308,12 +300,13 @@ def submit_sweep_job(session: Session, celery: Any, settings: Settings, *, scena
     (the API and the schedule's re-runs)."""
     from backend.physics.assessment import AssessmentError
     from backend.physics.assessment.sweep import make_request
+    from backend.simulations.service import scenario_dict
 
     if params.get("evaluator") and settings.env != "test":
         raise Problem(422, "evaluator: accepted only on test stacks (RAILWEAR_ENV=test)")
     speeds = [float(v) for v in params["speeds_kmh"]]
     try:
-        doc = sweep_scenario_doc(session, scenario_row, settings.data_dir)
+        doc = scenario_dict(session, scenario_row, settings.data_dir)
         make_request(doc, [v / 3.6 for v in speeds], states=params.get("states") or [DEFAULT_WEAR_STATE],
                      seeds=list(params.get("seeds") or [0]), profile=params.get("profile") or DEFAULT_ASSESSMENT_PROFILE,
                      overrides=params.get("overrides") or None, cars=params.get("cars"),

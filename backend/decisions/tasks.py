@@ -25,7 +25,7 @@ from backend.decisions.models import Sweep
 from backend.decisions.schemas import SweepParams
 from backend.jobs import service as jobs
 from backend.simulations import service as sims
-from backend.simulations.service import load_scenario_row
+from backend.simulations.service import load_scenario_row, scenario_dict
 from worker.jobs import (
     chunk_reporter,
     error_text,
@@ -94,9 +94,9 @@ def sweep_case(self: Any, job_id: str, case: dict[str, Any]) -> dict[str, Any]:
     """One (state, speed, seed): simulate, assess, store the run row; the last one sends the decision."""
     return _sweep_case(self, job_id, case)
 
+
 @transient_retried
 def _sweep_case(task: Any, job_id: str, case: dict[str, Any]) -> dict[str, Any]:
-
     state, speed_kmh, seed = case["state"], float(case["speed_kmh"]), int(case["seed"])
     with factory_of(task)() as session:
         job = job_running(session, job_id)
@@ -107,7 +107,7 @@ def _sweep_case(task: Any, job_id: str, case: dict[str, Any]) -> dict[str, Any]:
             return {"skipped": "no sweep"}
         if sims.find_run(session, job_id, state, speed_kmh, seed) is None:
             row = load_scenario_row(session, sweep.scenario_id)
-            scenario = decisions.sweep_scenario_doc(session, row, get_settings().data_dir)
+            scenario = scenario_dict(session, row, get_settings().data_dir)
             try:
                 params = SweepParams.model_validate(job.params or {})
                 request = _request(sweep, scenario, job.params)
@@ -211,7 +211,7 @@ def _decide(task: Any, job_id: str) -> dict[str, Any]:
         if job is None:
             return {"skipped": "job finished or cancelled"}
         row = load_scenario_row(session, sweep.scenario_id)
-        scenario_doc = decisions.sweep_scenario_doc(session, row, get_settings().data_dir)
+        scenario_doc = scenario_dict(session, row, get_settings().data_dir)
         try:
             request = _request(sweep, scenario_doc, job.params)
             runs = {(r.state, r.speed_kmh / 3.6, r.seed): RunAssessment.from_dict(r.assessment or {})

@@ -92,11 +92,11 @@ def test_seed_count_and_percentile_become_the_seed_list_and_the_decision_rule(ap
 def test_friction_states_are_the_friction_of_the_cases_and_in_the_digest(app_client) -> None:
     """The request's friction states (``friction_states``, ``friction_shares``) give each case its seed's
     state (``FrictionMix.state_of``) in the worker's request, and enter the decision's inputs digest."""
-    from backend.decisions import service
     from backend.decisions.models import Sweep
     from backend.decisions.tasks import _request
     from backend.jobs.models import Job
     from backend.simulations.models import ScenarioRow
+    from backend.simulations.service import scenario_dict
 
     client, app = app_client
     digests = []
@@ -109,7 +109,7 @@ def test_friction_states_are_the_friction_of_the_cases_and_in_the_digest(app_cli
             sweep = session.scalars(select(Sweep).order_by(Sweep.id.desc())).first()
             job = session.get(Job, sweep.job_id)
             row = session.get(ScenarioRow, sweep.scenario_id)
-            doc = service.sweep_scenario_doc(session, row, app.state.settings.data_dir)
+            doc = scenario_dict(session, row, app.state.settings.data_dir)
             request = _request(sweep, doc, job.params)
             digests.append(sweep.inputs_digest)
             frictions = [c.friction for c in request.cases()]

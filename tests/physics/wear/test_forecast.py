@@ -12,7 +12,7 @@ EXAMPLE = ROOT / "examples" / "ding2022-line.toml"
 
 
 def _example():
-    from backend.commands.wear import _read
+    from backend.physics.scenario import read_scenario_file as _read
 
     return _read(str(EXAMPLE))
 

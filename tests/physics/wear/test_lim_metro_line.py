@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from backend.cli import main
-from backend.commands.wear import _read
+from backend.physics.scenario import read_scenario_file as _read
 from backend.physics.solver.simulation import scenario_line
 from backend.physics.wear.linemix import mix_from_config
 

@@ -404,7 +404,7 @@ def test_load_cases_run_at_the_stability_bounded_step_and_their_wear_converges()
     60E1 (docs/studies/ding2022.md: ≤ 0.06 % / 1.3 % over the line's 8 load cases)."""
     from pathlib import Path
 
-    from backend.commands.wear import _read
+    from backend.physics.scenario import read_scenario_file as _read
     from backend.physics.solver.simulation import scenario_profile
 
     sc, _ = _read(str(Path(__file__).resolve().parents[3] / "examples" / "ding2022-line.toml"))
