@@ -69,7 +69,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="skip the full prediction")
     args = ap.parse_args(argv)
 
-    from backend.commands.wear import _read
+    from backend.physics.scenario import read_scenario_file as _read
     from backend.physics.wear.forecast import forecast_setup, sub_mix
     from backend.physics.wear.loadcase import ContactSeries, compute_load_case_wear
     from backend.physics.wear.mileage import LoadCaseError, MileageLoop, WearRangeError

@@ -23,7 +23,7 @@ EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "ding2022-line.toml
 
 
 def _setup():
-    from backend.commands.wear import _read
+    from backend.physics.scenario import read_scenario_file as _read
 
     scenario, table = _read(str(EXAMPLE))
     return forecast_setup(scenario, table, to_km=3000.0, report_km=(3000.0,), step_km=1000.0, depth_step_mm=0.0,
