@@ -20,6 +20,7 @@ from backend.physics.vehicle.consist import TrainModel
 
 from . import kernel
 from . import layout as L
+from .kernel.checked import Workspace, check_state
 from .line_samples import LineSamples
 from .zhai import stability_bound
 
@@ -113,28 +114,15 @@ def _args(model: TrainModel, contact: ContactSetup, line: LineSamples) -> _Kerne
 def accelerations(model: TrainModel, contact: ContactSetup, line: LineSamples, q, qd, s_ref, v, vdot=0.0,
                   record: bool = False):
     """One right-hand-side evaluation (Python entry; used for tests, linearisation, statics)."""
-    n = model.n_dof
-    acc = np.zeros(n)
-    frames = np.zeros((model.n_bodies, kernel.NFRAME))
-    nwh = model.n_wheels
-    k = int(contact.cp[L.CP_K_POINTS])
-    rec_wheel = np.zeros((nwh, L.NRW))
-    rec_pts = np.zeros((nwh, k, L.NRP))
-    rec_lim = np.zeros((model.lim.shape[0], L.NRL))
-    rec_cpl = np.zeros(model.cpl.shape[0])
-    status = np.zeros(4, np.int64)
-    kk = int(contact.table_header[0, 3])
-    work = np.zeros((22, 3))
-    cbuf = np.zeros((2 * kk + 2, kernel.NCB))
-    tp_all = np.zeros(kk * int(contact.table_header[0, 4]))
-    cdamp = np.zeros((model.ws.shape[0], kernel.NCD, kernel.NCD))
-    cwork = np.zeros((kernel.CD_ROWS, kernel.NCD))
-    kernel.rhs(np.asarray(q, float), np.asarray(qd, float), float(s_ref), float(v), float(vdot),
-               *_args(model, contact, line), np.zeros((nwh, L.NTW)), frames, acc, record, rec_wheel,
-               rec_pts, rec_lim, rec_cpl, status, work, cbuf, tp_all, cdamp, cwork)
+    q, qd = check_state(model, q, qd)
+    acc = np.zeros(model.n_dof)
+    w = Workspace.for_model(model, contact)
+    kernel.rhs(q, qd, float(s_ref), float(v), float(vdot), *_args(model, contact, line), w.trk_work, w.frames, acc,
+               record, w.rec_wheel, w.rec_pts, w.rec_lim, w.rec_cpl, w.status, w.work, w.cbuf, w.tp_all, w.cdamp,
+               w.cwork)
     if record:
-        return acc, {"wheel": rec_wheel, "points": rec_pts, "lim": rec_lim, "coupler": rec_cpl, "status": status,
-                     "creep_damping": cdamp}
+        return acc, {"wheel": w.rec_wheel, "points": w.rec_pts, "lim": w.rec_lim, "coupler": w.rec_cpl,
+                     "status": w.status, "creep_damping": w.cdamp}
     return acc
 
 

@@ -1,0 +1,113 @@
+"""What the compiled kernels of the time loop share: the fast-math flags, borrowed array
+references, and the column layouts of their per-evaluation work arrays (frame cache, contact
+point buffer, creep damping block)."""
+
+from __future__ import annotations
+
+from numba import config as _numba_config
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+# floating-point contraction/reassociation allowed; NaN/Inf semantics kept (divergence checks rely on them)
+FASTMATH = {"contract", "reassoc", "nsz", "arcp"}
+
+# The sections of the right-hand side (one per concept) are inlined into it at numba IR level.
+# Numba passes every array argument as its flattened fields (data, shape, strides, ...), so a call
+# per section and wheelset with some twenty arrays costs ~25 % of the step (measured, 1 car:
+# 4.0 µs per evaluation called, 3.1 µs inlined, the same as one monolithic function). Inlining
+# costs ~8 s of first compile. Set to "never" to profile the sections one by one.
+SECTION_INLINE = "always"
+
+
+# numba.core.config creates its options at import time through globals(): not visible to mypy
+if _numba_config.DISABLE_JIT:  # type: ignore[attr-defined]
+
+    def borrowed(array):
+        """Interpreted mode: the array itself."""
+        return array
+
+else:
+
+    @intrinsic
+    def borrowed(typingctx, array):
+        """A reference to ``array`` without its reference-counted owner (compiled).
+
+        Numba counts the references of every array argument of a compiled call (an atomic
+        increment and decrement each); with some thirty arrays per right-hand side that is
+        ≈ 0.3 µs per step. The time loop owns its arrays for the whole run, so it hands
+        :func:`rhs` these borrowed references (NULL meminfo: the counting is a no-op). Use
+        only while the original array is alive, and never return one to Python.
+        """
+        if not isinstance(array, types.Array):
+            return None
+
+        def codegen(context, builder, signature, args):
+            src = context.make_array(array)(context, builder, value=args[0])
+            dst = context.make_array(array)(context, builder)
+            dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
+            dst.parent = cgutils.get_null_value(dst.parent.type)
+            dst.nitems = src.nitems
+            dst.itemsize = src.itemsize
+            dst.data = src.data
+            dst.shape = src.shape
+            dst.strides = src.strides
+            return dst._getvalue()
+
+        return array(array), codegen
+
+
+# frame cache columns (per body, per evaluation)
+F_S = 0
+F_X = 1
+F_Y = 2
+F_CURV = 3
+F_DCURV = 4
+F_CANT = 5
+F_DCANT = 6
+F_R = 7  # 9 entries, row-major R = Rz(h) Rx(c)
+F_DR = 16  # 9 entries, dR/ds
+F_GAUGE = 25
+F_YL = 26
+F_ZL = 27
+F_YR = 28
+F_ZR = 29
+F_DYL = 30  # d/ds of the irregularities
+F_DZL = 31
+F_DYR = 32
+F_DZR = 33
+F_COSH = 34
+F_SINH = 35
+F_H = 36
+NFRAME = 37
+
+# per-contact-point buffer columns (pass A -> pass B)
+CB_SIDE = 0
+CB_K = 1
+CB_N = 2
+CB_DELTA = 3
+CB_T0Z = 4
+CB_N0Y = 5
+CB_N0Z = 6
+CB_RR = 7
+CB_YC = 8
+CB_F11 = 9
+CB_F22 = 10
+CB_F23 = 11
+CB_F33 = 12
+CB_CX = 13
+CB_CY = 14
+CB_SPIN = 15
+CB_MU = 16
+CB_A = 17
+CB_B = 18
+CB_LW = 19
+CB_LR = 20
+CB_PN = 21
+CB_LEAD = 22  # longitudinal position of the point relative to the wheelset centre, track axes [m]
+NCB = 23
+
+# creep damping block per wheelset (implicit treatment, :func:`creep_filter`): local DOF order
+# wheelset x, y, z, roll, yaw, left rail y, z, right rail y, z
+NCD = 9
+CD_ROWS = 7  # work rows: gx, gy, gs, hx, hy, hs, quasi-static-spin projection
