@@ -66,7 +66,7 @@ def rhs_loop(n, q, qd, s, v, body, conn, ws, rail, cp, th, td, ld, ls0, lds, lim
     rc = np.zeros(cpl.shape[0])
     st = np.zeros(4, np.int64)
     work = np.zeros((22, 3))
-    cbuf = np.zeros((2 * kk + 2, kernel.NCB))
+    cbuf = np.zeros((ws.shape[0], 2 * kk + 2, kernel.NCB))
     tp = np.zeros(kk * int(th[0, 4]))
     cd = np.zeros((ws.shape[0], kernel.NCD, kernel.NCD))
     cw = np.zeros((kernel.CD_ROWS, kernel.NCD))

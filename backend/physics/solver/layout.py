@@ -85,25 +85,25 @@ CP_RAIL_VELOCITY = 18  # 1: rail mass velocities enter the creepages (stiff f/v 
 NCP = 19
 
 # --- contact table fields (ntab, ny, K, NTF) ------------------------------------------
+# only what the time loop reads: the principal curvatures enter through T_HERTZ_C and the
+# semi-axis coefficients, computed once when the table is built
 T_VALID = 0
 T_GAP = 1
 T_RADIUS = 2
 T_ANGLE = 3
 T_LAT_WHEEL = 4
 T_LAT_RAIL = 5
-T_CURV_A = 6
-T_CURV_B = 7
-T_HERTZ_C = 8  # δ = C N^(2/3) [m/N^(2/3)]
-T_SEMI_A = 9  # a = c_a N^(1/3)
-T_SEMI_B = 10
-T_C11 = 11
-T_C22 = 12
-T_C23 = 13
-T_C33 = 14
-T_COS_ANGLE = 15
-T_SIN_ANGLE = 16
-T_LEAD = 17  # longitudinal position of the point ahead of the axle's vertical plane [m] (the flange lead)
-NTF = 18
+T_HERTZ_C = 6  # δ = C N^(2/3) [m/N^(2/3)]
+T_SEMI_A = 7  # a = c_a N^(1/3)
+T_SEMI_B = 8
+T_C11 = 9
+T_C22 = 10
+T_C23 = 11
+T_C33 = 12
+T_COS_ANGLE = 13
+T_SIN_ANGLE = 14
+T_LEAD = 15  # longitudinal position of the point ahead of the axle's vertical plane [m] (the flange lead)
+NTF = 16
 
 # --- contact table header (ntab, NTH): uniform grids over y and yaw ψ -------------------
 TH_Y0 = 0

@@ -315,8 +315,6 @@ def _augment(pts, cos_angle, sin_angle, e_star, poisson_ratio, table_lt, table_g
             out[i, k, L.T_SIN_ANGLE] = sin_angle[i, k]
             out[i, k, L.T_LAT_WHEEL] = pts[i, k, G.F_LAT_WHEEL]
             out[i, k, L.T_LAT_RAIL] = pts[i, k, G.F_LAT_RAIL]
-            out[i, k, L.T_CURV_A] = a_c
-            out[i, k, L.T_CURV_B] = b_c
             out[i, k, L.T_HERTZ_C] = hertz_stiffness_coefficient(a_c, b_c, e_star)
             sa, sb, _, _ = hertz_ellipse_kernel(1.0, a_c, b_c, e_star)
             out[i, k, L.T_SEMI_A] = sa

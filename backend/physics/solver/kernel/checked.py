@@ -109,7 +109,7 @@ class Workspace:
         return cls(
             frames=np.zeros((model.n_bodies, NFRAME)),
             work=np.zeros((22, 3)),
-            cbuf=np.zeros((2 * k_tab + 2, NCB)),
+            cbuf=np.zeros((model.ws.shape[0], 2 * k_tab + 2, NCB)),
             tp_all=np.zeros(k_tab * n_fields),
             cdamp=np.zeros((model.ws.shape[0], NCD, NCD)),
             cwork=np.zeros((CD_ROWS, NCD)),
@@ -227,7 +227,7 @@ def contact_loads(model: TrainModel, contact: ContactSetup, line: LineSamples, q
 def _workspace_without_contact(model: TrainModel) -> Workspace:
     """A workspace for the sections that do not touch the contact tables."""
     nwh = model.n_wheels
-    return Workspace(frames=np.zeros((model.n_bodies, NFRAME)), work=np.zeros((22, 3)), cbuf=np.zeros((0, NCB)),
+    return Workspace(frames=np.zeros((model.n_bodies, NFRAME)), work=np.zeros((22, 3)), cbuf=np.zeros((0, 0, NCB)),
                      tp_all=np.zeros(0), cdamp=np.zeros((0, NCD, NCD)), cwork=np.zeros((CD_ROWS, NCD)),
                      trk_work=np.zeros((nwh, L.NTW)), rec_wheel=np.zeros((nwh, L.NRW)),
                      rec_pts=np.zeros((nwh, 0, L.NRP)), rec_lim=np.zeros((model.lim.shape[0], L.NRL)),

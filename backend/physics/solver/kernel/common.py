@@ -81,7 +81,7 @@ F_SINH = 35
 F_H = 36
 NFRAME = 37
 
-# per-contact-point buffer columns (pass A -> pass B)
+# per-contact-point buffer columns (pass A -> pass B); the buffer is (wheelset, point, column)
 CB_SIDE = 0
 CB_K = 1
 CB_N = 2
@@ -105,7 +105,8 @@ CB_LW = 19
 CB_LR = 20
 CB_PN = 21
 CB_LEAD = 22  # longitudinal position of the point relative to the wheelset centre, track axes [m]
-NCB = 23
+CB_NPT = 23  # row 0 only: the number of points of the wheelset
+NCB = 24
 
 # creep damping block per wheelset (implicit treatment, :func:`creep_filter`): local DOF order
 # wheelset x, y, z, roll, yaw, left rail y, z, right rail y, z

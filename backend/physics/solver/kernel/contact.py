@@ -126,6 +126,7 @@ from .common import (
     CB_N,
     CB_N0Y,
     CB_N0Z,
+    CB_NPT,
     CB_PN,
     CB_RR,
     CB_SIDE,
@@ -228,7 +229,7 @@ def _table_at(tab_header, tab_data, itab, y, yaw, out):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _creep_rows(cbuf, ip, psi, v, rail_vel, cwork):
+def _creep_rows(cbuf, w, ip, psi, v, rail_vel, cwork):
     """Velocity gradients of the creepages and force directions of one contact point.
 
     Rows of ``cwork`` over the local DOFs of the wheelset block (:data:`NCD`): 0–2 the
@@ -236,15 +237,15 @@ def _creep_rows(cbuf, ip, psi, v, rail_vel, cwork):
     :func:`rhs`), 3–5 the generalised forces of a unit Fx, Fy, Mz (pass B). The pitch rate is
     left out: with the quasi-static spin it is eliminated (row 6 holds that projection).
     """
-    side = int(cbuf[ip, CB_SIDE])
+    side = int(cbuf[w, ip, CB_SIDE])
     ro = 5 + 2 * side
-    t0y = cbuf[ip, CB_N0Z]
-    t0z = cbuf[ip, CB_T0Z]
-    n0y = cbuf[ip, CB_N0Y]
-    n0z = cbuf[ip, CB_N0Z]
-    rr = cbuf[ip, CB_RR]
-    yc = cbuf[ip, CB_YC]
-    rx = cbuf[ip, CB_LEAD]
+    t0y = cbuf[w, ip, CB_N0Z]
+    t0z = cbuf[w, ip, CB_T0Z]
+    n0y = cbuf[w, ip, CB_N0Y]
+    n0z = cbuf[w, ip, CB_N0Z]
+    rr = cbuf[w, ip, CB_RR]
+    yc = cbuf[w, ip, CB_YC]
+    rx = cbuf[w, ip, CB_LEAD]
     iv = 1.0 / v
     for r in range(6):
         for j in range(NCD):
@@ -285,16 +286,17 @@ def _creep_rows(cbuf, ip, psi, v, rail_vel, cwork):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline=SECTION_INLINE)
-def wheelset_points(w, q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk_tab, trk_work, frames,
-                    record, rec_wheel, rec_pts, status, cbuf, tp_all):
-    """Pass A of wheelset ``w``: every active contact point of both wheels into ``cbuf``.
+def contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk_tab, trk_work, frames,
+                   record, rec_wheel, rec_pts, status, cbuf, tp_all):
+    """Pass A: every active contact point of both wheels of each wheelset ``w`` into ``cbuf[w]``.
 
     Per wheel: the rail under it (lumped mass or flexible rail, on the irregularity), the
     wheel's lateral position on it, the contact tables at (y, ψ) (or the conical model), and per
     point its normal force from the penetration (Hertz, or linear), the patch's semi-axes,
     Kalker's coefficients and the creepages from the wheel and rail velocities at the point
-    (Zhou2023 eq. 28). Returns the number of points written. A wheel off its table or beyond the
-    flange-side limit sets ``status`` (DERAILED), a yaw beyond the tables YAW_RANGE.
+    (Zhou2023 eq. 28). The number of points of wheelset w goes to ``cbuf[w, 0, CB_NPT]``. A wheel
+    off its table or beyond the flange-side limit sets ``status`` (DERAILED), a yaw beyond the
+    tables YAW_RANGE.
     """
     nbd = 6 * body.shape[0]
     model = int(cp[CP_MODEL])
@@ -306,210 +308,210 @@ def wheelset_points(w, q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk,
     ylim = cp[CP_Y_LIMIT]
     ntf = int(tab_header[0, 4])
     kpts = int(cp[CP_K_POINTS])
-    ibody = int(ws[w, W_BODY])
-    o = 6 * ibody
-    r0 = ws[w, W_R0]
-    yw = q[o + 1]
-    zw = q[o + 2]
-    phi = q[o + 3]
-    psi = q[o + 5]
-    kap = frames[ibody, F_CURV]
-    omt = -v / r0 + qd[o + 4]  # total spin rate about the axle
-    wx = qd[o + 3] - omt * psi
-    wy = omt
-    wz = qd[o + 5] + v * kap + omt * phi
-    npt = 0
-    for side in range(2):
-        iw = 2 * w + side
-        sg = -1.0 if side == 0 else 1.0
-        orr = nbd + 2 * iw
-        if side == 0:
-            yirr = frames[ibody, F_YL] - frames[ibody, F_GAUGE]
-            zirr = frames[ibody, F_ZL]
-            dyirr = frames[ibody, F_DYL]
-            dzirr = frames[ibody, F_DZL]
-            mu_t = ws[w, W_MU_L]
-            mu_f = ws[w, W_MUF_L]
-            itab = int(ws[w, W_TAB_L])
-        else:
-            yirr = frames[ibody, F_YR] + frames[ibody, F_GAUGE]
-            zirr = frames[ibody, F_ZR]
-            dyirr = frames[ibody, F_DYR]
-            dzirr = frames[ibody, F_DZR]
-            mu_t = ws[w, W_MU_R]
-            mu_f = ws[w, W_MUF_R]
-            itab = int(ws[w, W_TAB_R])
-        if flex:
-            # the flexible rail under the wheel: its head moves laterally by y + h φ
-            win = int(ws[w, W_CAR])
-            flexible_rail_motion(q, qd, trk, trk_tab, win, side,
-                                 s_ref + body[ibody, B_OFFSET] - trk[win, TK_X0], trk_work, iw)
-            phir = trk_work[iw, TW_PHI]
-            yrail = yirr + trk_work[iw, TW_Y] + head * phir
-            zrail = zirr + trk_work[iw, TW_Z]
-            vyrail = v * dyirr + rail_vel * (trk_work[iw, TW_VY] + head * trk_work[iw, TW_VPHI])
-            vzrail = v * dzirr + rail_vel * trk_work[iw, TW_VZ]
-            trk_work[iw, TW_FY] = 0.0
-            trk_work[iw, TW_FZ] = 0.0
-            trk_work[iw, TW_MX] = 0.0
-        else:
-            phir = 0.0
-            yrail = yirr + q[orr]
-            zrail = zirr + q[orr + 1]
-            vyrail = v * dyirr + rail_vel * qd[orr]
-            vzrail = v * dzirr + rail_vel * qd[orr + 1]
-        yrel = yw - phi * r0 - yrail
-        if record:
-            for j in range(NRW):
-                rec_wheel[iw, j] = 0.0
-            for k in range(rec_pts.shape[1]):
-                for j in range(NRP):
-                    rec_pts[iw, k, j] = 0.0
-            rec_wheel[iw, RW_YREL] = yrel
-            rec_wheel[iw, RW_RAIL_Y] = yrail - yirr
-            rec_wheel[iw, RW_RAIL_Z] = zrail - zirr
-            rec_wheel[iw, RW_RAIL_ROLL] = phir
-        if model != 0:
-            ylo = tab_header[itab, 0]
-            yhi = tab_header[itab, 0] + tab_header[itab, 1] * (tab_header[itab, 2] - 1.0)
-            # off the rail: beyond the table, or climbed past the flange-side limit
-            inside = yrel > ylo and yrel < yhi and sg * yrel < ylim
-            if inside:
-                plo = tab_header[itab, 5]
-                phi_ = plo + tab_header[itab, 6] * (tab_header[itab, 7] - 1.0)
-                if tab_header[itab, 7] > 1.5 and not (psi >= plo and psi <= phi_):
-                    # yaw beyond the tables: an error, not a clamp (engine.run names the range)
-                    if status[0] == OK:
-                        status[0] = YAW_RANGE if psi == psi else DIVERGED
-                        status[1] = iw
-                    continue
-                _table_at(tab_header, tab_data, itab, yrel, psi, tp_all)
-        else:
-            inside = abs(yrel) < ylim
-        if not inside:
-            if status[0] == OK:
-                status[0] = DERAILED if yrel == yrel else DIVERGED
-                status[1] = iw
-            continue
-        for k in range(kpts):
-            if model == 0:
-                if k > 0:
-                    break
-                delta = cp[CP_CONTACT_ANGLE]
-                gap = -sg * math.tan(delta) * yrel
-                rr = r0 + sg * cp[CP_CONICITY] * yrel
-                yc = sg * ws[w, W_E]
-                lw = 0.0
-                lr = 0.0
-                lead = 0.0
-                hc = cp[CP_HERTZ_G]
-                sa = cp[CP_SEMI_A]
-                sb = cp[CP_SEMI_B]
-                ob_ = 0
-                cd = math.cos(delta)
-                sd = math.sin(delta)
+    for w in range(ws.shape[0]):
+        ibody = int(ws[w, W_BODY])
+        o = 6 * ibody
+        r0 = ws[w, W_R0]
+        yw = q[o + 1]
+        zw = q[o + 2]
+        phi = q[o + 3]
+        psi = q[o + 5]
+        kap = frames[ibody, F_CURV]
+        omt = -v / r0 + qd[o + 4]  # total spin rate about the axle
+        wx = qd[o + 3] - omt * psi
+        wy = omt
+        wz = qd[o + 5] + v * kap + omt * phi
+        npt = 0
+        for side in range(2):
+            iw = 2 * w + side
+            sg = -1.0 if side == 0 else 1.0
+            orr = nbd + 2 * iw
+            if side == 0:
+                yirr = frames[ibody, F_YL] - frames[ibody, F_GAUGE]
+                zirr = frames[ibody, F_ZL]
+                dyirr = frames[ibody, F_DYL]
+                dzirr = frames[ibody, F_DZL]
+                mu_t = ws[w, W_MU_L]
+                mu_f = ws[w, W_MUF_L]
+                itab = int(ws[w, W_TAB_L])
             else:
-                ob_ = k * ntf
-                if tp_all[ob_ + T_VALID] < 0.5:
-                    continue
-                delta = tp_all[ob_ + T_ANGLE]
-                gap = tp_all[ob_ + T_GAP]
-                rr = tp_all[ob_ + T_RADIUS]
-                lw = tp_all[ob_ + T_LAT_WHEEL]
-                lr = tp_all[ob_ + T_LAT_RAIL]
-                yc = sg * (ws[w, W_BB] + lw)
-                lead = tp_all[ob_ + T_LEAD]
-                hc = tp_all[ob_ + T_HERTZ_C]
-                sa = tp_all[ob_ + T_SEMI_A]
-                sb = tp_all[ob_ + T_SEMI_B]
-                cd = tp_all[ob_ + T_COS_ANGLE]
-                sd = tp_all[ob_ + T_SIN_ANGLE]
-            # a rolled rail lifts (z up) its point at e from the rail centreline (gauge side +) by e φ
-            approach = zw + phi * yc - zrail - (-sg * lr) * phir
-            pen = approach - gap
-            pn = pen * cd
-            if not (pn > 0.0):
-                if not (pn <= 0.0):  # NaN
-                    if status[0] == OK:
-                        status[0] = DIVERGED
-                        status[1] = iw
-                continue
-            if model == 0 and cp[CP_NORMAL] > 0.5:
-                nf = cp[CP_K_LINEAR] * pn
-                cbrt = nf ** (1.0 / 3.0)
+                yirr = frames[ibody, F_YR] + frames[ibody, F_GAUGE]
+                zirr = frames[ibody, F_ZR]
+                dyirr = frames[ibody, F_DYR]
+                dzirr = frames[ibody, F_DZR]
+                mu_t = ws[w, W_MU_R]
+                mu_f = ws[w, W_MUF_R]
+                itab = int(ws[w, W_TAB_R])
+            if flex:
+                # the flexible rail under the wheel: its head moves laterally by y + h φ
+                win = int(ws[w, W_CAR])
+                flexible_rail_motion(q, qd, trk, trk_tab, win, side,
+                                     s_ref + body[ibody, B_OFFSET] - trk[win, TK_X0], trk_work, iw)
+                phir = trk_work[iw, TW_PHI]
+                yrail = yirr + trk_work[iw, TW_Y] + head * phir
+                zrail = zirr + trk_work[iw, TW_Z]
+                vyrail = v * dyirr + rail_vel * (trk_work[iw, TW_VY] + head * trk_work[iw, TW_VPHI])
+                vzrail = v * dzirr + rail_vel * trk_work[iw, TW_VZ]
+                trk_work[iw, TW_FY] = 0.0
+                trk_work[iw, TW_FZ] = 0.0
+                trk_work[iw, TW_MX] = 0.0
             else:
-                cbrt = math.sqrt(pn / hc)  # N^(1/3)
-                nf = cbrt * cbrt * cbrt  # N = (δn / C)^(3/2)
-            a_s = sa * cbrt
-            b_s = sb * cbrt
+                phir = 0.0
+                yrail = yirr + q[orr]
+                zrail = zirr + q[orr + 1]
+                vyrail = v * dyirr + rail_vel * qd[orr]
+                vzrail = v * dzirr + rail_vel * qd[orr + 1]
+            yrel = yw - phi * r0 - yrail
+            if record:
+                for j in range(NRW):
+                    rec_wheel[iw, j] = 0.0
+                for k in range(rec_pts.shape[1]):
+                    for j in range(NRP):
+                        rec_pts[iw, k, j] = 0.0
+                rec_wheel[iw, RW_YREL] = yrel
+                rec_wheel[iw, RW_RAIL_Y] = yrail - yirr
+                rec_wheel[iw, RW_RAIL_Z] = zrail - zirr
+                rec_wheel[iw, RW_RAIL_ROLL] = phir
             if model != 0:
-                ab = a_s * b_s
-                sab = math.sqrt(ab)
-                f11 = gmod * ab * tp_all[ob_ + T_C11]
-                f22 = gmod * ab * tp_all[ob_ + T_C22]
-                f23 = gmod * ab * sab * tp_all[ob_ + T_C23]
-                f33 = gmod * ab * ab * tp_all[ob_ + T_C33]
+                ylo = tab_header[itab, 0]
+                yhi = tab_header[itab, 0] + tab_header[itab, 1] * (tab_header[itab, 2] - 1.0)
+                # off the rail: beyond the table, or climbed past the flange-side limit
+                inside = yrel > ylo and yrel < yhi and sg * yrel < ylim
+                if inside:
+                    plo = tab_header[itab, 5]
+                    phi_ = plo + tab_header[itab, 6] * (tab_header[itab, 7] - 1.0)
+                    if tab_header[itab, 7] > 1.5 and not (psi >= plo and psi <= phi_):
+                        # yaw beyond the tables: an error, not a clamp (engine.run names the range)
+                        if status[0] == OK:
+                            status[0] = YAW_RANGE if psi == psi else DIVERGED
+                            status[1] = iw
+                        continue
+                    _table_at(tab_header, tab_data, itab, yrel, psi, tp_all)
             else:
-                f11 = cp[CP_F11]
-                f22 = cp[CP_F22]
-                f23 = cp[CP_F23]
-                f33 = cp[CP_F33]
-            # contact frame (yawed): x_c = (1, ψ, 0); t = (−ψ t0y, t0y, t0z); n = (−ψ n0y, n0y, n0z)
-            t0y = cd
-            t0z = -sg * sd
-            n0y = sg * sd
-            n0z = cd
-            # contact point relative to the wheelset centre, r = (lead − ψ yc, yc, rr): the
-            # yawed axle puts the wheel's vertical plane at x = −ψ yc, and a point of a yawed
-            # flange touches ahead of (or behind) that plane by its lead (≈ r tan δ tan ψ;
-            # Shabana, Zaazaa & Sugiyama 2008, ch. 5); rr is the point's height below the axle.
-            # With it ω × r gives the lead's vertical slip −ω_y·lead, which the steep flange's
-            # lateral direction t turns into lateral creepage (≈ −ψ tan δ sin δ on top of −ψ cos δ)
-            rx = -psi * yc + lead
-            # wheel contact point velocity (ground) minus rail velocity, track axes
-            dvx = v + qd[o + 0] + (wy * rr - wz * yc)
-            dvy = qd[o + 1] + (wz * rx - wx * rr) - vyrail
-            dvz = qd[o + 2] + (wx * yc - wy * rx) - vzrail
-            cx = 0.0
-            cy = 0.0
-            spin = 0.0
-            if creep > 0 and v > 1e-3:
-                cx = (dvx + psi * dvy) / v
-                cy = (-psi * t0y * dvx + t0y * dvy + t0z * dvz) / v
-                spin = (wx * (-psi * n0y) + wy * n0y + wz * n0z) / v
-            cbuf[npt, CB_SIDE] = side
-            cbuf[npt, CB_K] = k
-            cbuf[npt, CB_N] = nf
-            cbuf[npt, CB_DELTA] = delta
-            cbuf[npt, CB_T0Z] = t0z
-            cbuf[npt, CB_N0Y] = n0y
-            cbuf[npt, CB_N0Z] = n0z
-            cbuf[npt, CB_RR] = rr
-            cbuf[npt, CB_YC] = yc
-            cbuf[npt, CB_F11] = f11
-            cbuf[npt, CB_F22] = f22
-            cbuf[npt, CB_F23] = f23
-            cbuf[npt, CB_F33] = f33
-            cbuf[npt, CB_CX] = cx
-            cbuf[npt, CB_CY] = cy
-            cbuf[npt, CB_SPIN] = spin
-            # tread or flange coefficient by the point's contact angle (smooth across the root);
-            # one coefficient for both zones skips the blend
-            cbuf[npt, CB_MU] = mu_t if mu_f == mu_t else zone_friction(delta, mu_t, mu_f)
-            cbuf[npt, CB_A] = a_s
-            cbuf[npt, CB_B] = b_s
-            cbuf[npt, CB_LW] = lw
-            cbuf[npt, CB_LR] = lr
-            cbuf[npt, CB_PN] = pn
-            cbuf[npt, CB_LEAD] = rx
-            npt += 1
-    return npt
+                inside = abs(yrel) < ylim
+            if not inside:
+                if status[0] == OK:
+                    status[0] = DERAILED if yrel == yrel else DIVERGED
+                    status[1] = iw
+                continue
+            for k in range(kpts):
+                if model == 0:
+                    if k > 0:
+                        break
+                    delta = cp[CP_CONTACT_ANGLE]
+                    gap = -sg * math.tan(delta) * yrel
+                    rr = r0 + sg * cp[CP_CONICITY] * yrel
+                    yc = sg * ws[w, W_E]
+                    lw = 0.0
+                    lr = 0.0
+                    lead = 0.0
+                    hc = cp[CP_HERTZ_G]
+                    sa = cp[CP_SEMI_A]
+                    sb = cp[CP_SEMI_B]
+                    ob_ = 0
+                    cd = math.cos(delta)
+                    sd = math.sin(delta)
+                else:
+                    ob_ = k * ntf
+                    if tp_all[ob_ + T_VALID] < 0.5:
+                        continue
+                    delta = tp_all[ob_ + T_ANGLE]
+                    gap = tp_all[ob_ + T_GAP]
+                    rr = tp_all[ob_ + T_RADIUS]
+                    lw = tp_all[ob_ + T_LAT_WHEEL]
+                    lr = tp_all[ob_ + T_LAT_RAIL]
+                    yc = sg * (ws[w, W_BB] + lw)
+                    lead = tp_all[ob_ + T_LEAD]
+                    hc = tp_all[ob_ + T_HERTZ_C]
+                    sa = tp_all[ob_ + T_SEMI_A]
+                    sb = tp_all[ob_ + T_SEMI_B]
+                    cd = tp_all[ob_ + T_COS_ANGLE]
+                    sd = tp_all[ob_ + T_SIN_ANGLE]
+                # a rolled rail lifts (z up) its point at e from the rail centreline (gauge side +) by e φ
+                approach = zw + phi * yc - zrail - (-sg * lr) * phir
+                pen = approach - gap
+                pn = pen * cd
+                if not (pn > 0.0):
+                    if not (pn <= 0.0):  # NaN
+                        if status[0] == OK:
+                            status[0] = DIVERGED
+                            status[1] = iw
+                    continue
+                if model == 0 and cp[CP_NORMAL] > 0.5:
+                    nf = cp[CP_K_LINEAR] * pn
+                    cbrt = nf ** (1.0 / 3.0)
+                else:
+                    cbrt = math.sqrt(pn / hc)  # N^(1/3)
+                    nf = cbrt * cbrt * cbrt  # N = (δn / C)^(3/2)
+                a_s = sa * cbrt
+                b_s = sb * cbrt
+                if model != 0:
+                    ab = a_s * b_s
+                    sab = math.sqrt(ab)
+                    f11 = gmod * ab * tp_all[ob_ + T_C11]
+                    f22 = gmod * ab * tp_all[ob_ + T_C22]
+                    f23 = gmod * ab * sab * tp_all[ob_ + T_C23]
+                    f33 = gmod * ab * ab * tp_all[ob_ + T_C33]
+                else:
+                    f11 = cp[CP_F11]
+                    f22 = cp[CP_F22]
+                    f23 = cp[CP_F23]
+                    f33 = cp[CP_F33]
+                # contact frame (yawed): x_c = (1, ψ, 0); t = (−ψ t0y, t0y, t0z); n = (−ψ n0y, n0y, n0z)
+                t0y = cd
+                t0z = -sg * sd
+                n0y = sg * sd
+                n0z = cd
+                # contact point relative to the wheelset centre, r = (lead − ψ yc, yc, rr): the
+                # yawed axle puts the wheel's vertical plane at x = −ψ yc, and a point of a yawed
+                # flange touches ahead of (or behind) that plane by its lead (≈ r tan δ tan ψ;
+                # Shabana, Zaazaa & Sugiyama 2008, ch. 5); rr is the point's height below the axle.
+                # With it ω × r gives the lead's vertical slip −ω_y·lead, which the steep flange's
+                # lateral direction t turns into lateral creepage (≈ −ψ tan δ sin δ on top of −ψ cos δ)
+                rx = -psi * yc + lead
+                # wheel contact point velocity (ground) minus rail velocity, track axes
+                dvx = v + qd[o + 0] + (wy * rr - wz * yc)
+                dvy = qd[o + 1] + (wz * rx - wx * rr) - vyrail
+                dvz = qd[o + 2] + (wx * yc - wy * rx) - vzrail
+                cx = 0.0
+                cy = 0.0
+                spin = 0.0
+                if creep > 0 and v > 1e-3:
+                    cx = (dvx + psi * dvy) / v
+                    cy = (-psi * t0y * dvx + t0y * dvy + t0z * dvz) / v
+                    spin = (wx * (-psi * n0y) + wy * n0y + wz * n0z) / v
+                cbuf[w, npt, CB_SIDE] = side
+                cbuf[w, npt, CB_K] = k
+                cbuf[w, npt, CB_N] = nf
+                cbuf[w, npt, CB_DELTA] = delta
+                cbuf[w, npt, CB_T0Z] = t0z
+                cbuf[w, npt, CB_N0Y] = n0y
+                cbuf[w, npt, CB_N0Z] = n0z
+                cbuf[w, npt, CB_RR] = rr
+                cbuf[w, npt, CB_YC] = yc
+                cbuf[w, npt, CB_F11] = f11
+                cbuf[w, npt, CB_F22] = f22
+                cbuf[w, npt, CB_F23] = f23
+                cbuf[w, npt, CB_F33] = f33
+                cbuf[w, npt, CB_CX] = cx
+                cbuf[w, npt, CB_CY] = cy
+                cbuf[w, npt, CB_SPIN] = spin
+                # tread or flange coefficient by the point's contact angle (smooth across the root);
+                # one coefficient for both zones skips the blend
+                cbuf[w, npt, CB_MU] = mu_t if mu_f == mu_t else zone_friction(delta, mu_t, mu_f)
+                cbuf[w, npt, CB_A] = a_s
+                cbuf[w, npt, CB_B] = b_s
+                cbuf[w, npt, CB_LW] = lw
+                cbuf[w, npt, CB_LR] = lr
+                cbuf[w, npt, CB_PN] = pn
+                cbuf[w, npt, CB_LEAD] = rx
+                npt += 1
+        cbuf[w, 0, CB_NPT] = npt
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline=SECTION_INLINE)
-def wheelset_loads(w, npt, q, v, body, ws, rail, cp, trk, trk_work, acc, record, rec_wheel, rec_pts, cbuf, cdamp,
-                   cwork):
-    """Pass B of wheelset ``w``: creep forces of its ``npt`` points and their loads.
+def contact_loads(q, v, body, ws, rail, cp, trk, trk_work, acc, record, rec_wheel, rec_pts, cbuf, cdamp, cwork):
+    """Pass B: per wheelset ``w``, the creep forces of its points in ``cbuf[w]`` and their loads.
 
     With the quasi-static spin, the spin perturbation that zeroes the linear pitch moment; per
     point Kalker's linear creep forces, saturated by Shen–Hedrick–Elkins (Zhou2023 eqs. 29–33);
@@ -523,185 +525,190 @@ def wheelset_loads(w, npt, q, v, body, ws, rail, cp, trk, trk_work, acc, record,
     rail_vel = 1.0 if cp[CP_RAIL_VELOCITY] > 0.5 else 0.0
     flex = trk[0, TK_ON] > 0.5
     head = trk[0, TK_HEAD]
-    o = 6 * int(ws[w, W_BODY])
-    phi = q[o + 3]
-    psi = q[o + 5]
-    # quasi-static spin: the spin perturbation that zeroes the linear pitch moment Σ r Fx
-    dom = 0.0
-    if spin_qs and creep > 0 and v > 1e-3:
-        num = 0.0
-        den = 0.0
-        for ip in range(npt):
-            num += cbuf[ip, CB_F11] * cbuf[ip, CB_RR] * cbuf[ip, CB_CX]
-            den += cbuf[ip, CB_F11] * cbuf[ip, CB_RR] * cbuf[ip, CB_RR]
-        if den > 0.0:
-            dom = -v * num / den
-    # creep damping block of this wheelset (for creep_filter); with the quasi-static spin the
-    # pitch rate is eliminated: ∂cx/∂q̇ = gx − rr Σ f11 rr gx / Σ f11 rr² (row 6)
-    ncd_col = NCD if rail_vel > 0.0 else 5
-    for i in range(NCD):
-        for j in range(ncd_col):
-            cdamp[w, i, j] = 0.0
-    want_cd = creep > 0 and v > 1e-3
-    if want_cd:
-        for j in range(NCD):
-            cwork[6, j] = 0.0
-        if spin_qs:
+    for w in range(ws.shape[0]):
+        npt = int(cbuf[w, 0, CB_NPT])
+        o = 6 * int(ws[w, W_BODY])
+        phi = q[o + 3]
+        psi = q[o + 5]
+        # quasi-static spin: the spin perturbation that zeroes the linear pitch moment Σ r Fx
+        dom = 0.0
+        if spin_qs and creep > 0 and v > 1e-3:
+            num = 0.0
             den = 0.0
             for ip in range(npt):
-                den += cbuf[ip, CB_F11] * cbuf[ip, CB_RR] * cbuf[ip, CB_RR]
+                num += cbuf[w, ip, CB_F11] * cbuf[w, ip, CB_RR] * cbuf[w, ip, CB_CX]
+                den += cbuf[w, ip, CB_F11] * cbuf[w, ip, CB_RR] * cbuf[w, ip, CB_RR]
             if den > 0.0:
-                # Σ f11 rr gx / den with gx of :func:`_creep_rows` (row 0)
-                for ip in range(npt):
-                    f = cbuf[ip, CB_F11] * cbuf[ip, CB_RR] / (den * v)
-                    yc = cbuf[ip, CB_YC]
-                    ro = 5 + 2 * int(cbuf[ip, CB_SIDE])
-                    cwork[6, 0] += f
-                    cwork[6, 1] += f * psi
-                    cwork[6, 3] -= f * psi * cbuf[ip, CB_RR]
-                    cwork[6, 4] += f * (-yc + psi * cbuf[ip, CB_LEAD])
-                    cwork[6, ro] -= f * psi * rail_vel
-    fwy0 = 0.0
-    fwz0 = 0.0
-    fwy1 = 0.0
-    fwz1 = 0.0
-    ang0 = 0.0
-    ang1 = 0.0
-    nact0 = 0
-    nact1 = 0
-    for ip in range(npt):
-        side = int(cbuf[ip, CB_SIDE])
-        iw = 2 * w + side
-        orr = nbd + 2 * iw
-        nf = cbuf[ip, CB_N]
-        t0y = cbuf[ip, CB_N0Z]  # = cos δ
-        t0z = cbuf[ip, CB_T0Z]
-        n0y = cbuf[ip, CB_N0Y]
-        n0z = cbuf[ip, CB_N0Z]
-        rr = cbuf[ip, CB_RR]
-        yc = cbuf[ip, CB_YC]
-        cx = cbuf[ip, CB_CX] + dom * rr / v if dom != 0.0 else cbuf[ip, CB_CX]
-        cy = cbuf[ip, CB_CY]
-        spin = cbuf[ip, CB_SPIN] + dom * n0y / v if dom != 0.0 else cbuf[ip, CB_SPIN]
-        fx = 0.0
-        fy = 0.0
-        mz = 0.0
-        if creep > 0 and v > 1e-3:
-            fx = -cbuf[ip, CB_F11] * cx
-            fy = -cbuf[ip, CB_F22] * cy - cbuf[ip, CB_F23] * spin
-            mz = cbuf[ip, CB_F23] * cy - cbuf[ip, CB_F33] * spin
-            fxl = fx
-            fyl = fy
-            mzl = mz
-            eps = 1.0
-            slope = 0.0
-            if creep > 1:
-                eps = she_factor(fx, fy, cbuf[ip, CB_MU], nf)
-                slope = she_slope(fx, fy, cbuf[ip, CB_MU], nf)
-                fx *= eps
-                fy *= eps
-                mz *= eps
-            # tangent creep damping C = Σ H T K G: G = ∂(cx, cy, spin)/∂q̇, K the creep coefficients,
-            # T = ε I + (dε/dβ)/(|F| μN) F Fᵀ the saturation's tangent (β from Fx, Fy only)
-            _creep_rows(cbuf, ip, psi, v, rail_vel, cwork)
-            for j in range(NCD):
-                cwork[0, j] -= rr * cwork[6, j]
-            f11 = cbuf[ip, CB_F11]
-            f22 = cbuf[ip, CB_F22]
-            f23 = cbuf[ip, CB_F23]
-            f33 = cbuf[ip, CB_F33]
+                dom = -v * num / den
+        # creep damping block of this wheelset (for creep_filter); with the quasi-static spin the
+        # pitch rate is eliminated: ∂cx/∂q̇ = gx − rr Σ f11 rr gx / Σ f11 rr² (row 6)
+        ncd_col = NCD if rail_vel > 0.0 else 5
+        for i in range(NCD):
             for j in range(ncd_col):
-                p0 = f11 * cwork[0, j]
-                p1 = f22 * cwork[1, j] + f23 * cwork[2, j]
-                p2 = f33 * cwork[2, j] - f23 * cwork[1, j]
-                if p0 == 0.0 and p1 == 0.0 and p2 == 0.0:
-                    continue
-                dot = slope * (fxl * p0 + fyl * p1)
-                tp0 = eps * p0 + dot * fxl
-                tp1 = eps * p1 + dot * fyl
-                tp2 = eps * p2 + dot * mzl
-                for i in range(5):
-                    cdamp[w, i, j] += cwork[3, i] * tp0 + cwork[4, i] * tp1 + cwork[5, i] * tp2
-                ro = 5 + 2 * side
-                cdamp[w, ro, j] += cwork[3, ro] * tp0 + cwork[4, ro] * tp1
-                cdamp[w, ro + 1, j] += cwork[4, ro + 1] * tp1
-        rx = cbuf[ip, CB_LEAD]
-        # force on the wheel: −N n + Fx x_c + Fy t   (track axes)
-        fvx = -nf * (-psi * n0y) + fx + fy * (-psi * t0y)
-        fvy = -nf * n0y + fx * psi + fy * t0y
-        fvz = -nf * n0z + fy * t0z
-        # moment about the wheelset centre: r × f + Mz n
-        mx = yc * fvz - rr * fvy + mz * (-psi * n0y)
-        my = rr * fvx - rx * fvz + mz * n0y
-        mzz = rx * fvy - yc * fvx + mz * n0z
-        acc[o + 0] += fvx
-        acc[o + 1] += fvy
-        acc[o + 2] += fvz
-        acc[o + 3] += mx
-        # pitch DOF = rotation about the axle a = (−ψ, 1, φ)
-        acc[o + 4] += -psi * mx + my + phi * mzz
-        acc[o + 5] += mzz
-        if flex:
-            # the wheel's load on the rail at (e, −h) from the rail's torsion axis: M = e Fz + h Fy
-            e_r = -(-1.0 if side == 0 else 1.0) * cbuf[ip, CB_LR]
-            trk_work[iw, TW_FY] -= fvy
-            trk_work[iw, TW_FZ] -= fvz
-            trk_work[iw, TW_MX] -= e_r * fvz + head * fvy
-        elif rail[iw, R_RIGID] < 0.5:
-            acc[orr] -= fvy
-            acc[orr + 1] -= fvz
-        delta = cbuf[ip, CB_DELTA]
-        if side == 0:
-            fwy0 += fvy
-            fwz0 += fvz
-            nact0 += 1
-            if delta > ang0:
-                ang0 = delta
-        else:
-            fwy1 += fvy
-            fwz1 += fvz
-            nact1 += 1
-            if delta > ang1:
-                ang1 = delta
-        k = int(cbuf[ip, CB_K])
-        if record and k < rec_pts.shape[1]:
-            rec_pts[iw, k, RP_NORMAL] = nf
-            rec_pts[iw, k, RP_ANGLE] = delta
-            rec_pts[iw, k, RP_CX] = cx
-            rec_pts[iw, k, RP_CY] = cy
-            rec_pts[iw, k, RP_SPIN] = spin
-            rec_pts[iw, k, RP_FX] = fx
-            rec_pts[iw, k, RP_FY] = fy
-            rec_pts[iw, k, RP_MZ] = mz
-            rec_pts[iw, k, RP_LAT_WHEEL] = cbuf[ip, CB_LW]
-            rec_pts[iw, k, RP_LAT_RAIL] = cbuf[ip, CB_LR]
-            rec_pts[iw, k, RP_SEMI_A] = cbuf[ip, CB_A]
-            rec_pts[iw, k, RP_SEMI_B] = cbuf[ip, CB_B]
-            rec_pts[iw, k, RP_RADIUS] = rr
-            rec_pts[iw, k, RP_PENETRATION] = cbuf[ip, CB_PN]
-            rec_pts[iw, k, RP_LEAD] = rx + psi * yc  # the lead: ahead of the axle's vertical plane
-    if spin_qs:
-        acc[o + 4] = 0.0
-    if record:
-        for side in range(2):
+                cdamp[w, i, j] = 0.0
+        want_cd = creep > 0 and v > 1e-3
+        if want_cd:
+            for j in range(NCD):
+                cwork[6, j] = 0.0
+            if spin_qs:
+                den = 0.0
+                for ip in range(npt):
+                    den += cbuf[w, ip, CB_F11] * cbuf[w, ip, CB_RR] * cbuf[w, ip, CB_RR]
+                if den > 0.0:
+                    # Σ f11 rr gx / den with gx of :func:`_creep_rows` (row 0)
+                    for ip in range(npt):
+                        f = cbuf[w, ip, CB_F11] * cbuf[w, ip, CB_RR] / (den * v)
+                        yc = cbuf[w, ip, CB_YC]
+                        ro = 5 + 2 * int(cbuf[w, ip, CB_SIDE])
+                        cwork[6, 0] += f
+                        cwork[6, 1] += f * psi
+                        cwork[6, 3] -= f * psi * cbuf[w, ip, CB_RR]
+                        cwork[6, 4] += f * (-yc + psi * cbuf[w, ip, CB_LEAD])
+                        cwork[6, ro] -= f * psi * rail_vel
+        fwy0 = 0.0
+        fwz0 = 0.0
+        fwy1 = 0.0
+        fwz1 = 0.0
+        ang0 = 0.0
+        ang1 = 0.0
+        nact0 = 0
+        nact1 = 0
+        for ip in range(npt):
+            side = int(cbuf[w, ip, CB_SIDE])
             iw = 2 * w + side
-            sg = -1.0 if side == 0 else 1.0
-            fwy = fwy0 if side == 0 else fwy1
-            fwz = fwz0 if side == 0 else fwz1
-            rec_wheel[iw, RW_FY] = fwy
-            rec_wheel[iw, RW_FZ] = fwz
-            rec_wheel[iw, RW_Q] = -sg * fwy
-            rec_wheel[iw, RW_P] = -fwz
-            rec_wheel[iw, RW_MAX_ANGLE] = ang0 if side == 0 else ang1
-            rec_wheel[iw, RW_NACTIVE] = nact0 if side == 0 else nact1
+            orr = nbd + 2 * iw
+            nf = cbuf[w, ip, CB_N]
+            t0y = cbuf[w, ip, CB_N0Z]  # = cos δ
+            t0z = cbuf[w, ip, CB_T0Z]
+            n0y = cbuf[w, ip, CB_N0Y]
+            n0z = cbuf[w, ip, CB_N0Z]
+            rr = cbuf[w, ip, CB_RR]
+            yc = cbuf[w, ip, CB_YC]
+            cx = cbuf[w, ip, CB_CX] + dom * rr / v if dom != 0.0 else cbuf[w, ip, CB_CX]
+            cy = cbuf[w, ip, CB_CY]
+            spin = cbuf[w, ip, CB_SPIN] + dom * n0y / v if dom != 0.0 else cbuf[w, ip, CB_SPIN]
+            fx = 0.0
+            fy = 0.0
+            mz = 0.0
+            if creep > 0 and v > 1e-3:
+                fx = -cbuf[w, ip, CB_F11] * cx
+                fy = -cbuf[w, ip, CB_F22] * cy - cbuf[w, ip, CB_F23] * spin
+                mz = cbuf[w, ip, CB_F23] * cy - cbuf[w, ip, CB_F33] * spin
+                fxl = fx
+                fyl = fy
+                mzl = mz
+                eps = 1.0
+                slope = 0.0
+                if creep > 1:
+                    eps = she_factor(fx, fy, cbuf[w, ip, CB_MU], nf)
+                    slope = she_slope(fx, fy, cbuf[w, ip, CB_MU], nf)
+                    fx *= eps
+                    fy *= eps
+                    mz *= eps
+                # tangent creep damping C = Σ H T K G: G = ∂(cx, cy, spin)/∂q̇, K the creep coefficients,
+                # T = ε I + (dε/dβ)/(|F| μN) F Fᵀ the saturation's tangent (β from Fx, Fy only)
+                _creep_rows(cbuf, w, ip, psi, v, rail_vel, cwork)
+                for j in range(NCD):
+                    cwork[0, j] -= rr * cwork[6, j]
+                f11 = cbuf[w, ip, CB_F11]
+                f22 = cbuf[w, ip, CB_F22]
+                f23 = cbuf[w, ip, CB_F23]
+                f33 = cbuf[w, ip, CB_F33]
+                for j in range(ncd_col):
+                    p0 = f11 * cwork[0, j]
+                    p1 = f22 * cwork[1, j] + f23 * cwork[2, j]
+                    p2 = f33 * cwork[2, j] - f23 * cwork[1, j]
+                    if p0 == 0.0 and p1 == 0.0 and p2 == 0.0:
+                        continue
+                    dot = slope * (fxl * p0 + fyl * p1)
+                    tp0 = eps * p0 + dot * fxl
+                    tp1 = eps * p1 + dot * fyl
+                    tp2 = eps * p2 + dot * mzl
+                    for i in range(5):
+                        cdamp[w, i, j] += cwork[3, i] * tp0 + cwork[4, i] * tp1 + cwork[5, i] * tp2
+                    ro = 5 + 2 * side
+                    cdamp[w, ro, j] += cwork[3, ro] * tp0 + cwork[4, ro] * tp1
+                    cdamp[w, ro + 1, j] += cwork[4, ro + 1] * tp1
+            rx = cbuf[w, ip, CB_LEAD]
+            # force on the wheel: −N n + Fx x_c + Fy t   (track axes)
+            fvx = -nf * (-psi * n0y) + fx + fy * (-psi * t0y)
+            fvy = -nf * n0y + fx * psi + fy * t0y
+            fvz = -nf * n0z + fy * t0z
+            # moment about the wheelset centre: r × f + Mz n
+            mx = yc * fvz - rr * fvy + mz * (-psi * n0y)
+            my = rr * fvx - rx * fvz + mz * n0y
+            mzz = rx * fvy - yc * fvx + mz * n0z
+            acc[o + 0] += fvx
+            acc[o + 1] += fvy
+            acc[o + 2] += fvz
+            acc[o + 3] += mx
+            # pitch DOF = rotation about the axle a = (−ψ, 1, φ)
+            acc[o + 4] += -psi * mx + my + phi * mzz
+            acc[o + 5] += mzz
+            if flex:
+                # the wheel's load on the rail at (e, −h) from the rail's torsion axis: M = e Fz + h Fy
+                e_r = -(-1.0 if side == 0 else 1.0) * cbuf[w, ip, CB_LR]
+                trk_work[iw, TW_FY] -= fvy
+                trk_work[iw, TW_FZ] -= fvz
+                trk_work[iw, TW_MX] -= e_r * fvz + head * fvy
+            elif rail[iw, R_RIGID] < 0.5:
+                acc[orr] -= fvy
+                acc[orr + 1] -= fvz
+            delta = cbuf[w, ip, CB_DELTA]
+            if side == 0:
+                fwy0 += fvy
+                fwz0 += fvz
+                nact0 += 1
+                if delta > ang0:
+                    ang0 = delta
+            else:
+                fwy1 += fvy
+                fwz1 += fvz
+                nact1 += 1
+                if delta > ang1:
+                    ang1 = delta
+            k = int(cbuf[w, ip, CB_K])
+            if record and k < rec_pts.shape[1]:
+                rec_pts[iw, k, RP_NORMAL] = nf
+                rec_pts[iw, k, RP_ANGLE] = delta
+                rec_pts[iw, k, RP_CX] = cx
+                rec_pts[iw, k, RP_CY] = cy
+                rec_pts[iw, k, RP_SPIN] = spin
+                rec_pts[iw, k, RP_FX] = fx
+                rec_pts[iw, k, RP_FY] = fy
+                rec_pts[iw, k, RP_MZ] = mz
+                rec_pts[iw, k, RP_LAT_WHEEL] = cbuf[w, ip, CB_LW]
+                rec_pts[iw, k, RP_LAT_RAIL] = cbuf[w, ip, CB_LR]
+                rec_pts[iw, k, RP_SEMI_A] = cbuf[w, ip, CB_A]
+                rec_pts[iw, k, RP_SEMI_B] = cbuf[w, ip, CB_B]
+                rec_pts[iw, k, RP_RADIUS] = rr
+                rec_pts[iw, k, RP_PENETRATION] = cbuf[w, ip, CB_PN]
+                rec_pts[iw, k, RP_LEAD] = rx + psi * yc  # the lead: ahead of the axle's vertical plane
+        if spin_qs:
+            acc[o + 4] = 0.0
+        if record:
+            for side in range(2):
+                iw = 2 * w + side
+                sg = -1.0 if side == 0 else 1.0
+                fwy = fwy0 if side == 0 else fwy1
+                fwz = fwz0 if side == 0 else fwz1
+                rec_wheel[iw, RW_FY] = fwy
+                rec_wheel[iw, RW_FZ] = fwz
+                rec_wheel[iw, RW_Q] = -sg * fwy
+                rec_wheel[iw, RW_P] = -fwz
+                rec_wheel[iw, RW_MAX_ANGLE] = ang0 if side == 0 else ang1
+                rec_wheel[iw, RW_NACTIVE] = nact0 if side == 0 else nact1
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline=SECTION_INLINE)
 def contact_forces(q, qd, s_ref, v, body, ws, rail, cp, tab_header, tab_data, trk, trk_tab, trk_work, frames, acc,
                    record, rec_wheel, rec_pts, status, cbuf, tp_all, cdamp, cwork):
-    """Wheel–rail contact loads of every wheelset into ``acc`` (two passes per wheelset)."""
-    for w in range(ws.shape[0]):
-        npt = wheelset_points(w, q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk_tab, trk_work,
-                              frames, record, rec_wheel, rec_pts, status, cbuf, tp_all)
-        wheelset_loads(w, npt, q, v, body, ws, rail, cp, trk, trk_work, acc, record, rec_wheel, rec_pts, cbuf, cdamp,
-                       cwork)
+    """Wheel–rail contact loads of every wheelset into ``acc``: pass A over all wheelsets, then pass B.
+
+    Each pass runs once per evaluation with its loop over the wheelsets inside: inlined into
+    :func:`.rhs.rhs`, a pass's array arguments are bound (and reference-counted) once per call, so
+    a call per wheelset would repeat that for every wheelset.
+    """
+    contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk_tab, trk_work, frames, record,
+                   rec_wheel, rec_pts, status, cbuf, tp_all)
+    contact_loads(q, v, body, ws, rail, cp, trk, trk_work, acc, record, rec_wheel, rec_pts, cbuf, cdamp, cwork)

@@ -203,7 +203,7 @@ def run_loop(
     rec_lim = np.zeros((lim.shape[0], 4))
     rec_cpl = np.zeros(cpl.shape[0])
     work = np.zeros((22, 3))
-    cbuf = np.zeros((2 * int(tab_header[0, 3]) + 2, NCB))
+    cbuf = np.zeros((ws.shape[0], 2 * int(tab_header[0, 3]) + 2, NCB))
     tp_all = np.zeros(int(tab_header[0, 3]) * int(tab_header[0, 4]))
     cdamp = np.zeros((ws.shape[0], NCD, NCD))
     cwork = np.zeros((CD_ROWS, NCD))

@@ -82,7 +82,7 @@ def rhs(
         :func:`backend.physics.contact.geometry.wheel_rail_table_interpolate_yaw` (header
         :data:`layout.TH_*`, fields :data:`layout.T_*`)
     frames : float64[nb, NFRAME]  work array
-    work, cbuf, tp_all : float64[22, 3], [2 K, NCB], [K NTF]  work arrays (no allocation per call)
+    work, cbuf, tp_all : float64[22, 3], [nws, 2 K + 2, NCB], [K NTF]  work arrays (no allocation per call)
     cdamp : float64[nws, NCD, NCD]  output: secant creep damping matrix C of each wheelset block
         (generalised creep force = −C q̇ over the block's rates, see :func:`creep_filter`)
     cwork : float64[CD_ROWS, NCD]  work array
