@@ -223,6 +223,11 @@ class SolverSpec(_Strict):
     rail: Literal["lumped", "rigid"] = "lumped"
     max_simulated_time_s: float | None = Field(None, gt=0.0, le=MAX_SIMULATED_TIME_S)
     table_step_mm: float = Field(0.2, gt=0.0, le=1.0)
+    contact_points: Literal["auto", "lowest", "branches"] = Field(
+        "auto", description="what the contact tables hold per (y, yaw) node: the lowest point (one slot, "
+                            "fast), every contact point in its own slot (branches: continuous on "
+                            "conformal pairs) or auto (branches only for a wheel whose one-slot table "
+                            "jumps across the wheel)")
     spin: Literal["quasi_static", "dynamic"] = Field(
         "quasi_static", description="wheelset spin perturbation: quasi-static (Σ r Fx = 0) or the pitch DOF")
     rail_velocity_in_creepage: bool = Field(

@@ -26,7 +26,7 @@ a point jumping across the profile joined into one slot (:func:`bridge_point_jum
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
@@ -77,8 +77,9 @@ class TrackAssembly:
     max_jump: float = 1e-3
     # points per yaw-table node the solver interpolates: "lowest" (one slot, the lowest point of
     # every node, :func:`lowest_point`; the default) or "branches" (every point in its own slot,
-    # continued until its gap opens, :func:`branch_points`: continuous on conformal pairs, but a
-    # main-line load case of the Ding2022 example derails on it at 65 km/h, so it stays opt-in)
+    # continued until its gap opens, :func:`branch_points`: continuous on conformal pairs, ≈ 1.4
+    # times the step's cost) or "auto" (branches only for a wheel whose one-slot table jumps; the
+    # scenarios' default, [solver] contact_points)
     points: str = "lowest"
 
 
@@ -357,6 +358,9 @@ def profile_contact(
     tables = []
     labels = []
     jumps: list[dict] = []
+    branched: list[str] = []
+    one_slot = replace(assembly, points="lowest")
+    branches = replace(assembly, points="branches")
     index = np.zeros((len(wheel_pairs), 2))
     for w, (wl, wr) in enumerate(wheel_pairs):
         key = (id(wl), id(wr))
@@ -364,7 +368,7 @@ def profile_contact(
             track = G.WheelsetTrack(wl, wr, rail_left, rail_right, gauge=assembly.gauge,
                                     measuring_depth=assembly.measuring_depth, inclination=assembly.inclination,
                                     flange_back=assembly.flange_back, wheel_radius=assembly.wheel_radius)
-            ids = []
+            sides = []
             for side in ("left", "right"):
                 wheel = wl if side == "left" else wr
                 rail = rail_left if side == "left" else rail_right
@@ -379,7 +383,20 @@ def profile_contact(
                     pts = branch_points(t, track, assembly.max_jump)
                 else:
                     pts = lowest_point(t.points)
-                for j in table_jumps(pts, t, zero, assembly):
+                sides.append((side, wheel, rail, zero, t, pts))
+            mode = assembly if assembly.points != "auto" else one_slot
+            if assembly.points == "auto" and assembly.yaw_max > 0.0 and any(
+                    table_jumps(pts, t, zero, one_slot) for _s, _w, _r, zero, t, pts in sides):
+                # the one slot jumps across a wheel of the pair (conformal): every point in its own slot,
+                # on both wheels (the left table stays the mirror image of the right's)
+                mode = branches
+                sides = [(side, wheel, rail, zero, t, branch_points(t, track, assembly.max_jump))
+                         for side, wheel, rail, zero, t, _pts in sides]
+                branched.append(f"{_profile_name(wl)} / {_profile_name(wr)} on {_profile_name(rail_left)} / "
+                                f"{_profile_name(rail_right)}")
+            ids = []
+            for side, wheel, rail, zero, t, pts in sides:
+                for j in table_jumps(pts, t, zero, mode):
                     jumps.append({"pair": w + 1, "side": side, "wheel": _profile_name(wheel), **j})
                 tables.append((t, augment_table(t, young_modulus, poisson_ratio, pts)))
                 labels.append((_profile_name(wheel), _profile_name(rail), side))
@@ -418,6 +435,8 @@ def profile_contact(
     desc = (f"profile tables: {len(tables)} wheels, K = {kk}, y in ±{assembly.y_max * 1e3:.0f} mm "
             f"(step {assembly.step * 1e3:g} mm), yaw in ±{assembly.yaw_max * 1e3:.0f} mrad "
             f"(step {assembly.yaw_step * 1e3:g} mrad, bilinear), climb limit {assembly.climb_limit * 1e3:.0f} mm")
+    if branched:
+        desc += f"; branch tables (the one-slot table jumped) for {', '.join(branched)}"
     return ContactSetup(cp, header, data, desc, tuple(sorted(jumps, key=lambda j: -j["jump_mm"])),
                         tuple(labels)), index
 
@@ -440,8 +459,9 @@ def lowest_point(points: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.take_along_axis(pts, k[..., None, None], axis=-2))
 
 
-#: what the solver's yaw tables hold per node (:attr:`TrackAssembly.points`)
-TABLE_POINTS = ("lowest", "branches")
+#: what the solver's yaw tables hold per node (:attr:`TrackAssembly.points`); "auto": "lowest",
+#: and "branches" for a wheel whose one-slot table jumps across the wheel (:func:`table_jumps`)
+TABLE_POINTS = ("auto", "lowest", "branches")
 #: Vertical approach above a node's lowest gap beyond which a table point carries no load [m]: a
 #: branch's continuation past its end (:func:`branch_points`) stops once its gap is this far above the
 #: lowest. The wheel's vertical approach is the normal Hertz approach δ = C_h N^(2/3) (Johnson 1985,

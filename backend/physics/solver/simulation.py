@@ -148,7 +148,7 @@ def _contact(scenario: Scenario, n_wheelsets: int, wheel_profiles, rail_profiles
     assembly = TrackAssembly(gauge=pr.gauge_mm / 1e3, measuring_depth=pr.measuring_depth_mm / 1e3,
                              inclination=pr.inclination, flange_back=pr.flange_back_mm / 1e3,
                              wheel_radius=params.wheel_radius, step=sol.table_step_mm / 1e3,
-                             y_max=TrackAssembly.y_max + 0.5 * widening)
+                             y_max=TrackAssembly.y_max + 0.5 * widening, points=sol.contact_points)
     # share tables between identical profile pairs; cache across calls (speed sweeps)
     uniq: dict[str, tuple] = {}
     for wl, wr in pairs:
@@ -500,6 +500,8 @@ def simulate(
     res.summary["vehicle"] = {"parameter_set": params.name, "static_axle_load_kN": params.static_axle_load / 1e3}
     res.summary["track_model"] = track_model
     res.summary["contact"] = scenario.solver.contact
+    # what the tables hold (slots, ranges, and the pairs that got branch tables with "auto")
+    res.summary["contact_tables"] = getattr(contact, "description", "")
     res.summary["friction"] = {"left": {"tread": zones[0][0], "flange": zones[0][1]},
                                "right": {"tread": zones[1][0], "flange": zones[1][1]}}
     res.summary["contact_jumps"] = list(getattr(contact, "jumps", ()))

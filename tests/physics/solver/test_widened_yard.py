@@ -48,13 +48,19 @@ def test_widened_yard_runs_with_the_rails_half_the_widening_further_out(state):
     inner wheel runs up to 7.5 mm further towards its field side than on the unwidened line;
     the contact tables reach that far (the measured worn wheel on the worn rail left a ±30 mm
     table at 52.4 m, in the first curve, and the run stopped as derailed). Both states complete,
-    every wheel keeps its load (min P > 0) and the leading outer wheel flanges in the first
-    curve (contact angle > 0.5 rad for most of 36-68 m)."""
+    the wheels keep their load but for brief unloading (P < 5 kN, P0 ≈ 60 kN, for less than
+    0.1 s in all: new-new unloads the leading right wheel at 110.5 m of the second curve for
+    ≈ 40 ms, converged in the time step (2e-4, 1e-4, 5e-5 s); the pitch DOF instead of the
+    quasi-static spin unloads it to 3.8 kN at 89 m) and the leading outer wheel flanges in the
+    first curve (contact angle > 0.5 rad for most of 36-68 m)."""
     case = SweepCase(str(SCENARIO), 25.0 / 3.6, state, 0, cars=1)
     res = simulate(load_scenario(SCENARIO), **simulate_kwargs(case))
     assert res.outcome.status == "completed", res.outcome.message
     ch = res.channels
-    assert np.asarray(ch["wheel_vertical_force_P"]).min() > 0.0
+    p = np.asarray(ch["wheel_vertical_force_P"])
+    unloaded_s = (p < 5e3).sum(axis=1).max() * float(np.median(np.diff(ch["time"])))
+    assert unloaded_s < 0.1, f"a wheel below 5 kN for {unloaded_s:.3f} s"
+    assert np.median(p) > 40e3
     s = ch["wheelset_chainage"][0]
     c1 = (s > 36.0) & (s < 68.0)
     assert np.mean(ch["wheel_max_contact_angle"][0][c1] > 0.5) > 0.9

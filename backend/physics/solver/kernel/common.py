@@ -4,6 +4,8 @@ point buffer, creep damping block)."""
 
 from __future__ import annotations
 
+from typing import Literal
+
 from numba import config as _numba_config
 from numba import types
 from numba.core import cgutils
@@ -17,7 +19,7 @@ FASTMATH = {"contract", "reassoc", "nsz", "arcp"}
 # per section and wheelset with some twenty arrays costs ~25 % of the step (measured, 1 car:
 # 4.0 µs per evaluation called, 3.1 µs inlined, the same as one monolithic function). Inlining
 # costs ~8 s of first compile. Set to "never" to profile the sections one by one.
-SECTION_INLINE = "always"
+SECTION_INLINE: Literal["never", "always"] = "always"
 
 
 # numba.core.config creates its options at import time through globals(): not visible to mypy

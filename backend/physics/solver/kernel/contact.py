@@ -285,6 +285,78 @@ def _creep_rows(cbuf, w, ip, psi, v, rail_vel, cwork):
     cwork[5, 4] = n0z
 
 
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def pitch_moment(cbuf, w, npt, v, dom):
+    """Σ r Fx of wheelset ``w``'s points with the spin perturbation ``dom`` [rad/s], the creep
+    forces saturated by Shen–Hedrick–Elkins, and Σ r μ N (the largest it can be) [N m]."""
+    g = 0.0
+    cap = 0.0
+    for ip in range(npt):
+        rr = cbuf[w, ip, CB_RR]
+        nf = cbuf[w, ip, CB_N]
+        mu = cbuf[w, ip, CB_MU]
+        cx = cbuf[w, ip, CB_CX] + dom * rr / v
+        spin = cbuf[w, ip, CB_SPIN] + dom * cbuf[w, ip, CB_N0Y] / v
+        fx = -cbuf[w, ip, CB_F11] * cx
+        fy = -cbuf[w, ip, CB_F22] * cbuf[w, ip, CB_CY] - cbuf[w, ip, CB_F23] * spin
+        g += rr * fx * she_factor(fx, fy, mu, nf)
+        cap += rr * mu * nf
+    return g, cap
+
+
+#: the quasi-static spin's saturated pitch moment is solved to this share of Σ r μ N
+SPIN_TOLERANCE = 1e-3
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def saturated_spin(cbuf, w, npt, v, dom, den):
+    """The spin perturbation [rad/s] that zeroes the saturated pitch moment of wheelset ``w``.
+
+    The linear balance (``dom``, from Σ f11 r cx + Σ f11 r² dom / v = 0) zeroes Σ r Fx of the
+    linear forces; where Shen–Hedrick–Elkins saturates them unevenly (a flange point whose
+    lateral creepage uses up its adhesion beside unsaturated tread points) the saturated pitch
+    moment stays far from zero and the wheelset would carry a braking or driving creep force its
+    free spin cannot carry. Σ r Fx is non-increasing in dom (each Fx is, as its cx grows), so a
+    secant iteration from the linear solution, bisecting once it has bracketed the root and a
+    secant step leaves the bracket, finds the root to SPIN_TOLERANCE · Σ r μ N.
+    """
+    g0, cap = pitch_moment(cbuf, w, npt, v, dom)
+    tol = SPIN_TOLERANCE * cap
+    if abs(g0) <= tol or cap <= 0.0:
+        return dom
+    # first step with the linear slope −den / v (the saturated slope is smaller in magnitude)
+    a = dom
+    ga = g0
+    b = dom + ga * v / den
+    gb, _ = pitch_moment(cbuf, w, npt, v, b)
+    lo = 0.0
+    hi = 0.0
+    have = False
+    if ga * gb < 0.0:
+        lo, hi, have = min(a, b), max(a, b), True
+    for _ in range(30):
+        if abs(gb) <= tol:
+            return b
+        if gb != ga:
+            c = b - gb * (b - a) / (gb - ga)
+        else:
+            c = b + gb * v / den
+        if have and not (lo < c < hi):
+            c = 0.5 * (lo + hi)
+        if not have and (c - b) * gb < 0.0:  # a step against the root's side: the linear slope
+            c = b + gb * v / den
+        gc, _ = pitch_moment(cbuf, w, npt, v, c)
+        if gc * gb < 0.0:
+            lo, hi, have = min(b, c), max(b, c), True
+        elif have:
+            if gc > 0.0:  # g decreasing: the root lies above c
+                lo = max(lo, c)
+            else:
+                hi = min(hi, c)
+        a, ga, b, gb = b, gb, c, gc
+    return b
+
+
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline=SECTION_INLINE)
 def contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk_tab, trk_work, frames,
                    record, rec_wheel, rec_pts, status, cbuf, tp_all):
@@ -530,7 +602,8 @@ def contact_loads(q, v, body, ws, rail, cp, trk, trk_work, acc, record, rec_whee
         o = 6 * int(ws[w, W_BODY])
         phi = q[o + 3]
         psi = q[o + 5]
-        # quasi-static spin: the spin perturbation that zeroes the linear pitch moment Σ r Fx
+        # quasi-static spin: the spin perturbation that zeroes the pitch moment Σ r Fx, linear
+        # first, then (saturated creep) of the saturated forces
         dom = 0.0
         if spin_qs and creep > 0 and v > 1e-3:
             num = 0.0
@@ -540,6 +613,8 @@ def contact_loads(q, v, body, ws, rail, cp, trk, trk_work, acc, record, rec_whee
                 den += cbuf[w, ip, CB_F11] * cbuf[w, ip, CB_RR] * cbuf[w, ip, CB_RR]
             if den > 0.0:
                 dom = -v * num / den
+                if creep > 1:
+                    dom = saturated_spin(cbuf, w, npt, v, dom, den)
         # creep damping block of this wheelset (for creep_filter); with the quasi-static spin the
         # pitch rate is eliminated: ∂cx/∂q̇ = gx − rr Σ f11 rr gx / Σ f11 rr² (row 6)
         ncd_col = NCD if rail_vel > 0.0 else 5

@@ -1,0 +1,118 @@
+"""The quasi-static wheelset spin balances the pitch moment of the saturated creep forces.
+
+With the pitch DOF frozen (``spin = "quasi_static"``) the wheelset's spin perturbation is the one
+at which the longitudinal creep forces carry no moment about the axle, Σ r Fx = 0 — what the pitch
+DOF settles on within a fraction of a millisecond (τ ≈ I_y v / Σ f11 r² ≈ 0.3 ms for the Zhou2023
+wheelset at 25 km/h). Where Shen–Hedrick–Elkins saturates a flange point by its lateral creepage
+and leaves the tread points linear, the balance of the linear forces is far from that of the
+saturated ones; the spin must balance the forces the wheelset actually carries.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from backend.physics.profiles import standard_profile
+from backend.physics.scenario import load_scenario
+from backend.physics.solver import layout as L
+from backend.physics.solver import simulation as S
+from backend.physics.solver.engine import accelerations, static_state
+from backend.physics.solver.kernel.contact import SPIN_TOLERANCE
+from backend.physics.solver.profile_contact import TrackAssembly, profile_contact
+from backend.physics.vehicle import parameter_set
+from backend.physics.vehicle.consist import build_train
+
+ROOT = Path(__file__).resolve().parents[3]
+SCENARIO = ROOT / "examples" / "zhou2023-yard.toml"
+V = 6.94  # m/s
+MU = 0.3
+
+
+def _one(p):
+    return p[0] if isinstance(p, (list, tuple)) else p
+
+
+@pytest.fixture(scope="module")
+def yard():
+    p = parameter_set("Zhou2023")
+    w = _one(standard_profile("S1002"))
+    r = _one(standard_profile("60E1"))
+    contact, index = profile_contact([(w, w)] * 4, r, r, TrackAssembly(wheel_radius=p.wheel_radius))
+    model = build_train(p, 1, table_index=index, friction=(MU, MU))
+    line, _ = S._line(load_scenario(SCENARIO), 14.0, False, "none", None, 0)
+    return model, contact, line
+
+
+@pytest.mark.parametrize("yaw", [0.015, 0.03, -0.02])
+@pytest.mark.parametrize("shift_mm", [7.0, -7.0, 2.0])
+def test_spin_zeroes_the_pitch_moment_of_the_saturated_forces(yard, yaw, shift_mm):
+    """Leading wheelset of the yard car (S1002/60E1, μ 0.3, 25 km/h) shifted and yawed: the recorded
+    creep forces of its points give Σ r Fx within SPIN_TOLERANCE · Σ r μ N of zero, on the tread
+    (2 mm) and with a flange point in contact (±7 mm; its tangential force saturated to > 90 % of
+    μ N at 30 mrad, so the linear balance would leave a moment of several kN m)."""
+    model, contact, line = yard
+    q = static_state(model, contact, line, 40.0, V)
+    o = 6 * int(model.ws[0, L.W_BODY])
+    q[o + 1] += shift_mm * 1e-3
+    q[o + 5] = yaw
+    _acc, rec = accelerations(model, contact, line, q, np.zeros_like(q), 40.0, V, record=True)
+    pts = np.concatenate([rec["points"][0], rec["points"][1]])
+    pts = pts[pts[:, L.RP_NORMAL] > 0.0]
+    r, fx, n = pts[:, L.RP_RADIUS], pts[:, L.RP_FX], pts[:, L.RP_NORMAL]
+    cap = float(np.sum(r * MU * n))
+    assert abs(float(np.sum(r * fx))) <= SPIN_TOLERANCE * cap * 1.0001
+    flange = pts[:, L.RP_ANGLE] > 1.0
+    if abs(shift_mm) > 5.0:
+        assert flange.any(), "no flange point at 7 mm"
+        if abs(yaw) >= 0.03:
+            ft = np.hypot(pts[flange, L.RP_FX], pts[flange, L.RP_FY])
+            assert np.all(ft > 0.9 * MU * pts[flange, L.RP_NORMAL])
+    # the spin does not stop the wheelset carrying creep forces: the treads still steer it
+    assert math.isfinite(float(np.sum(fx)))
+
+
+def test_the_conformal_pair_keeps_its_yaw_in_the_yard_curve():
+    """The predicted 90 000 km LMA wheel on its predicted rail (tests/data/predicted), 1 car, 25 km/h,
+    the yard S-curve to 45 m, the scenario's default contact tables ("auto": this pair's one-slot
+    table jumps, so it gets branch tables): with the spin balanced on the saturated forces the
+    wheelsets yaw at most 30 mrad (the S1002/60E1 car: 26.6 mrad over the whole line) and no
+    wheel load exceeds 2.5 P0; on the linear balance they ran away to the tables' 40 mrad at
+    23.8–30.7 m (and to 60 mrad on a ±60 mrad table), the treads braking at 13–20 kN per
+    flanging wheelset."""
+    sc = load_scenario(SCENARIO)
+    assert sc.solver.contact_points == "auto"
+    data = ROOT / "tests" / "data" / "predicted"
+    prof = sc.profiles.model_copy(update={"wheel": str(data / "lma_90000km_axle4_right.whl"),
+                                          "rail_left": str(data / "r100_outer_rail_90000km.ban"),
+                                          "rail_right": str(data / "r100_outer_rail_90000km.ban")})
+    sc = sc.model_copy(update={"profiles": prof})
+    res = S.simulate(sc, cars=1, speed_kmh=25.0, max_simulated_time_s=45.0 / V)
+    assert res.outcome.status == "completed", res.outcome.message
+    assert "branch tables" in res.summary["contact_tables"], res.summary["contact_tables"]
+    assert res.summary["contact_jumps"] == []
+    assert np.abs(res.channels["wheelset_yaw"]).max() < 0.030
+    assert res.channels["wheel_vertical_force_P"].max() < 2.5 * float(np.mean(res.model.static_wheel_load))
+
+
+def test_auto_tables_branch_only_the_pairs_whose_one_slot_table_jumps():
+    """``[solver] contact_points = "auto"`` (the default): S1002/60E1 keeps its one-slot tables
+    (K = 1, no jumps), LMA/60N, whose one-slot table jumps 28.6 mm across the left wheel at
+    y = −5.8 mm (flange root δ 1.17 rad to tread δ 0.05 rad), gets branch tables on both wheels
+    (3 slots) and reports no jumps; "lowest" on LMA/60N reports the jump."""
+    sc = load_scenario(SCENARIO)
+    p = parameter_set("Zhou2023")
+    new, _ = S._contact(sc, 4, None, None, p)
+    assert int(new.cp[L.CP_K_POINTS]) == 1 and new.jumps == ()
+    lma = sc.model_copy(update={"profiles": sc.profiles.model_copy(update={"wheel": "LMA", "rail_left": "60N",
+                                                                         "rail_right": "60N"})})
+    auto, _ = S._contact(lma, 4, None, None, p)
+    assert int(auto.cp[L.CP_K_POINTS]) == 3 and auto.jumps == ()
+    assert "branch tables (the one-slot table jumped) for LMA / LMA on 60N / 60N" in auto.description
+    one = lma.model_copy(update={"solver": lma.solver.model_copy(update={"contact_points": "lowest"})})
+    lowest, _ = S._contact(one, 4, None, None, p)
+    assert int(lowest.cp[L.CP_K_POINTS]) == 1
+    assert lowest.jumps and lowest.jumps[0]["jump_mm"] > 20.0
