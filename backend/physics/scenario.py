@@ -224,7 +224,7 @@ class SolverSpec(_Strict):
     max_simulated_time_s: float | None = Field(None, gt=0.0, le=MAX_SIMULATED_TIME_S)
     table_step_mm: float = Field(0.2, gt=0.0, le=1.0)
     contact_points: Literal["auto", "lowest", "branches"] = Field(
-        "auto", description="what the contact tables hold per (y, yaw) node: the lowest point (one slot, "
+        "lowest", description="what the contact tables hold per (y, yaw) node: the lowest point (one slot, "
                             "fast), every contact point in its own slot (branches: continuous on "
                             "conformal pairs) or auto (branches only for a wheel whose one-slot table "
                             "jumps across the wheel)")

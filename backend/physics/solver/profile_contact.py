@@ -78,8 +78,9 @@ class TrackAssembly:
     # points per yaw-table node the solver interpolates: "lowest" (one slot, the lowest point of
     # every node, :func:`lowest_point`; the default) or "branches" (every point in its own slot,
     # continued until its gap opens, :func:`branch_points`: continuous on conformal pairs, ≈ 1.4
-    # times the step's cost) or "auto" (branches only for a wheel whose one-slot table jumps; the
-    # scenarios' default, [solver] contact_points)
+    # times the step's cost; they derail main-line load cases of the Ding2022 example at
+    # 65–80 km/h) or "auto" (branches only for a pair whose one-slot table jumps; the yard
+    # examples' [solver] contact_points)
     points: str = "lowest"
 
 

@@ -77,7 +77,7 @@ def test_spin_zeroes_the_pitch_moment_of_the_saturated_forces(yard, yaw, shift_m
 
 def test_the_conformal_pair_keeps_its_yaw_in_the_yard_curve():
     """The predicted 90 000 km LMA wheel on its predicted rail (tests/data/predicted), 1 car, 25 km/h,
-    the yard S-curve to 45 m, the scenario's default contact tables ("auto": this pair's one-slot
+    the yard S-curve to 45 m, the example's contact tables ("auto": this pair's one-slot
     table jumps, so it gets branch tables): with the spin balanced on the saturated forces the
     wheelsets yaw at most 30 mrad (the S1002/60E1 car: 26.6 mrad over the whole line) and no
     wheel load exceeds 2.5 P0; on the linear balance they ran away to the tables' 40 mrad at
@@ -99,7 +99,7 @@ def test_the_conformal_pair_keeps_its_yaw_in_the_yard_curve():
 
 
 def test_auto_tables_branch_only_the_pairs_whose_one_slot_table_jumps():
-    """``[solver] contact_points = "auto"`` (the default): S1002/60E1 keeps its one-slot tables
+    """``[solver] contact_points = "auto"`` (the yard example's): S1002/60E1 keeps its one-slot tables
     (K = 1, no jumps), LMA/60N, whose one-slot table jumps 28.6 mm across the left wheel at
     y = −5.8 mm (flange root δ 1.17 rad to tread δ 0.05 rad), gets branch tables on both wheels
     (3 slots) and reports no jumps; "lowest" on LMA/60N reports the jump."""
