@@ -191,7 +191,7 @@ def test_pair_that_does_not_touch_names_wheel_rail_and_side():
 def test_unknown_table_points_is_refused():
     w = _one(standard_profile("S1002"))
     r = _one(standard_profile("60E1"))
-    with pytest.raises(ValueError, match=r"TrackAssembly.points: unknown 'all'; accepted: \['lowest', 'branches'\]"):
+    with pytest.raises(ValueError, match=r"TrackAssembly.points: unknown 'all'; accepted: \['auto', 'lowest', 'branches'\]"):
         profile_contact([(w, w)], r, r, TrackAssembly(points="all"))
 
 

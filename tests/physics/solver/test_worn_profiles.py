@@ -163,7 +163,8 @@ def test_predicted_conformal_pair_is_reported_by_one_slot_tables_only():
     contact angle turning from ~0.06 to > 0.8 rad, and the sweep reports it. The opt-in branch tables
     keep tread and flange root in slots of their own, each continued until its gap has opened
     (profile_contact.branch_points), so no slot jumps and nothing is reported (docs/contact.md: the
-    pair's wheel loads stay 50-84 kN in the yard runs). New S1002 and new LMA on 60E1: none either."""
+    pair's wheel loads stay 37-98 kN in the yard runs). The yard example's "auto" tables give the pair
+    branch tables, so its sweep reports nothing. New S1002 and new LMA on 60E1: none either."""
     from backend.physics.solver.profile_contact import TrackAssembly, profile_contact
     from backend.physics.solver.simulation import contact_jumps_of
 
@@ -171,6 +172,9 @@ def test_predicted_conformal_pair_is_reported_by_one_slot_tables_only():
     worn = read_profile(PREDICTED_WHEEL)
     rail = read_profile(PREDICTED_RAIL)
     sc = load_scenario(SCENARIO)
+    assert sc.solver.contact_points == "auto"
+    assert contact_jumps_of(sc, wheel_profiles=[(new_lma, worn)] * 4, rail_profiles=(rail, rail)) == []
+    sc = sc.model_copy(update={"solver": sc.solver.model_copy(update={"contact_points": "lowest"})})
     jumps = contact_jumps_of(sc, wheel_profiles=[(new_lma, worn)] * 4, rail_profiles=(rail, rail))
     assert jumps, "the predicted pair's tread-to-flange jump was not found in the one-slot tables"
     j = jumps[0]
