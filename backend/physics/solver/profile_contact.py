@@ -386,18 +386,18 @@ def profile_contact(
                     pts = lowest_point(t.points)
                 sides.append((side, wheel, rail, zero, t, pts))
             mode = assembly if assembly.points != "auto" else one_slot
-            if assembly.points == "auto" and assembly.yaw_max > 0.0 and any(
-                    table_jumps(pts, t, zero, one_slot) for _s, _w, _r, zero, t, pts in sides):
+            side_jumps = [table_jumps(pts, t, zero, mode) for _s, _w, _r, zero, t, pts in sides]
+            if assembly.points == "auto" and assembly.yaw_max > 0.0 and any(side_jumps):
                 # the one slot jumps across a wheel of the pair (conformal): every point in its own slot,
                 # on both wheels (the left table stays the mirror image of the right's)
-                mode = branches
                 sides = [(side, wheel, rail, zero, t, branch_points(t, track, assembly.max_jump))
                          for side, wheel, rail, zero, t, _pts in sides]
+                side_jumps = [table_jumps(pts, t, zero, branches) for _s, _w, _r, zero, t, pts in sides]
                 branched.append(f"{_profile_name(wl)} / {_profile_name(wr)} on {_profile_name(rail_left)} / "
                                 f"{_profile_name(rail_right)}")
             ids = []
-            for side, wheel, rail, zero, t, pts in sides:
-                for j in table_jumps(pts, t, zero, mode):
+            for (side, wheel, rail, _zero, t, pts), found in zip(sides, side_jumps, strict=True):
+                for j in found:
                     jumps.append({"pair": w + 1, "side": side, "wheel": _profile_name(wheel), **j})
                 tables.append((t, augment_table(t, young_modulus, poisson_ratio, pts)))
                 labels.append((_profile_name(wheel), _profile_name(rail), side))

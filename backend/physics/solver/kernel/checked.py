@@ -101,15 +101,17 @@ class Workspace:
     status: np.ndarray
 
     @classmethod
-    def for_model(cls, model: TrainModel, contact: ContactSetup) -> Workspace:
+    def for_model(cls, model: TrainModel, contact: ContactSetup | None = None) -> Workspace:
+        """Sized for ``model`` and ``contact``'s tables (no contact: empty contact buffers, for the
+        sections that do not touch the tables)."""
         nwh = model.n_wheels
-        k_rec = int(contact.cp[L.CP_K_POINTS])
-        k_tab = int(contact.table_header[0, 3])
-        n_fields = int(contact.table_header[0, 4])
+        k_rec = int(contact.cp[L.CP_K_POINTS]) if contact is not None else 0
+        k_tab = int(contact.table_header[0, 3]) if contact is not None else 0
+        n_fields = int(contact.table_header[0, 4]) if contact is not None else 0
         return cls(
             frames=np.zeros((model.n_bodies, NFRAME)),
             work=np.zeros((22, 3)),
-            cbuf=np.zeros((model.ws.shape[0], 2 * k_tab + 2, NCB)),
+            cbuf=np.zeros((model.ws.shape[0], 2 * k_tab + 2 if contact is not None else 0, NCB)),
             tp_all=np.zeros(k_tab * n_fields),
             cdamp=np.zeros((model.ws.shape[0], NCD, NCD)),
             cwork=np.zeros((CD_ROWS, NCD)),
@@ -122,13 +124,17 @@ class Workspace:
         )
 
 
-def _frames(model: TrainModel, line: LineSamples, ws: Workspace, qd: np.ndarray, s_ref: float, v: float,
-            vdot: float) -> np.ndarray:
-    """Fill the frames of ``ws`` (every section needs them); returns the inertial loads."""
+def _prepare(model: TrainModel, contact: ContactSetup | None, line: LineSamples, q, qd, s_ref: float, v: float,
+             vdot: float):
+    """The checked state and speed, a workspace with its frames filled (every section needs them)
+    and the inertial loads: ``(q, qd, v, vdot, ws, inertial)``."""
+    q, qd = check_state(model, q, qd)
+    v, vdot = _check_speed(v, vdot)
+    ws = Workspace.for_model(model, contact)
     f = np.zeros(model.n_dof)
     inertial_loads(line.data, line.s0, line.ds, float(s_ref), v, vdot, qd, model.body, model.gp[L.G_GRAVITY],
                    ws.frames, f)
-    return f
+    return q, qd, v, vdot, ws, f
 
 
 def section_loads(model: TrainModel, contact: ContactSetup, line: LineSamples, q, qd, s_ref: float, v: float,
@@ -140,11 +146,9 @@ def section_loads(model: TrainModel, contact: ContactSetup, line: LineSamples, q
     modal accelerations with the modal loads of the wheels (zeros on a lumped track). The
     state's accelerations are ``divide_by_masses`` of the sum (:func:`accelerations_from`).
     """
-    q, qd = check_state(model, q, qd)
-    v, vdot = _check_speed(v, vdot)
-    ws = Workspace.for_model(model, contact)
+    q, qd, v, vdot, ws, inertial = _prepare(model, contact, line, q, qd, s_ref, v, vdot)
     n = model.n_dof
-    out = {"inertial": _frames(model, line, ws, qd, s_ref, v, vdot)}
+    out = {"inertial": inertial}
     for name in SECTIONS[1:]:
         out[name] = np.zeros(n)
     suspension_forces(q, qd, v, model.body, model.conn, ws.frames, ws.work, out["suspension"])
@@ -174,10 +178,7 @@ def accelerations_from(model: TrainModel, contact: ContactSetup, loads: dict[str
 
 def suspension_loads(model: TrainModel, line: LineSamples, q, qd, s_ref: float, v: float) -> np.ndarray:
     """Generalised forces of the primary and secondary suspension at one state."""
-    q, qd = check_state(model, q, qd)
-    v, _ = _check_speed(v, 0.0)
-    ws = _workspace_without_contact(model)
-    _frames(model, line, ws, qd, s_ref, v, 0.0)
+    q, qd, v, _, ws, _ = _prepare(model, None, line, q, qd, s_ref, v, 0.0)
     f = np.zeros(model.n_dof)
     suspension_forces(q, qd, v, model.body, model.conn, ws.frames, ws.work, f)
     return f
@@ -185,10 +186,7 @@ def suspension_loads(model: TrainModel, line: LineSamples, q, qd, s_ref: float, 
 
 def coupler_loads(model: TrainModel, line: LineSamples, q, qd, s_ref: float, v: float) -> tuple[np.ndarray, np.ndarray]:
     """Generalised forces of the vehicle-end couplers, and each coupler's force [N] (tension +)."""
-    q, qd = check_state(model, q, qd)
-    v, _ = _check_speed(v, 0.0)
-    ws = _workspace_without_contact(model)
-    _frames(model, line, ws, qd, s_ref, v, 0.0)
+    q, qd, v, _, ws, _ = _prepare(model, None, line, q, qd, s_ref, v, 0.0)
     f = np.zeros(model.n_dof)
     coupler_forces(q, qd, v, model.body, model.cpl, ws.frames, True, ws.rec_cpl, f)
     return f, ws.rec_cpl.copy()
@@ -198,10 +196,7 @@ def motor_loads(model: TrainModel, line: LineSamples, q, qd, s_ref: float, v: fl
                 vdot: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Generalised forces of the linear induction motors, and per motor ``rec_lim`` (layout ``RL_*``:
     air gap [m], vertical attraction, lateral and longitudinal force [N])."""
-    q, qd = check_state(model, q, qd)
-    v, vdot = _check_speed(v, vdot)
-    ws = _workspace_without_contact(model)
-    _frames(model, line, ws, qd, s_ref, v, vdot)
+    q, qd, v, vdot, ws, _ = _prepare(model, None, line, q, qd, s_ref, v, vdot)
     f = np.zeros(model.n_dof)
     motor_forces(q, qd, v, vdot, model.body, model.ws, model.lim, model.lim_tab, model.gp, ws.frames, True,
                  ws.rec_lim, ws.status, f)
@@ -212,10 +207,7 @@ def contact_loads(model: TrainModel, contact: ContactSetup, line: LineSamples, q
                   v: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Generalised wheel–rail contact forces, and what the contact pass records per wheel
     (``"wheel"``: layout ``RW_*``, ``"points"``: ``RP_*`` per contact point, ``"status"``)."""
-    q, qd = check_state(model, q, qd)
-    v, _ = _check_speed(v, 0.0)
-    ws = Workspace.for_model(model, contact)
-    _frames(model, line, ws, qd, s_ref, v, 0.0)
+    q, qd, v, _, ws, _ = _prepare(model, contact, line, q, qd, s_ref, v, 0.0)
     f = np.zeros(model.n_dof)
     trk, trk_tab, _ = model.track.args()
     contact_forces(q, qd, float(s_ref), v, model.body, model.ws, model.rail, contact.cp, contact.table_header,
@@ -223,12 +215,3 @@ def contact_loads(model: TrainModel, contact: ContactSetup, line: LineSamples, q
                    ws.status, ws.cbuf, ws.tp_all, ws.cdamp, ws.cwork)
     return f, {"wheel": ws.rec_wheel.copy(), "points": ws.rec_pts.copy(), "status": ws.status.copy()}
 
-
-def _workspace_without_contact(model: TrainModel) -> Workspace:
-    """A workspace for the sections that do not touch the contact tables."""
-    nwh = model.n_wheels
-    return Workspace(frames=np.zeros((model.n_bodies, NFRAME)), work=np.zeros((22, 3)), cbuf=np.zeros((0, 0, NCB)),
-                     tp_all=np.zeros(0), cdamp=np.zeros((0, NCD, NCD)), cwork=np.zeros((CD_ROWS, NCD)),
-                     trk_work=np.zeros((nwh, L.NTW)), rec_wheel=np.zeros((nwh, L.NRW)),
-                     rec_pts=np.zeros((nwh, 0, L.NRP)), rec_lim=np.zeros((model.lim.shape[0], L.NRL)),
-                     rec_cpl=np.zeros(model.cpl.shape[0]), status=np.zeros(4, np.int64))

@@ -605,9 +605,9 @@ def contact_loads(q, v, body, ws, rail, cp, trk, trk_work, acc, record, rec_whee
         # quasi-static spin: the spin perturbation that zeroes the pitch moment Σ r Fx, linear
         # first, then (saturated creep) of the saturated forces
         dom = 0.0
+        den = 0.0  # Σ f11 r²: also the creep damping's elimination of the pitch rate (row 6 below)
         if spin_qs and creep > 0 and v > 1e-3:
             num = 0.0
-            den = 0.0
             for ip in range(npt):
                 num += cbuf[w, ip, CB_F11] * cbuf[w, ip, CB_RR] * cbuf[w, ip, CB_CX]
                 den += cbuf[w, ip, CB_F11] * cbuf[w, ip, CB_RR] * cbuf[w, ip, CB_RR]
@@ -625,21 +625,17 @@ def contact_loads(q, v, body, ws, rail, cp, trk, trk_work, acc, record, rec_whee
         if want_cd:
             for j in range(NCD):
                 cwork[6, j] = 0.0
-            if spin_qs:
-                den = 0.0
+            if spin_qs and den > 0.0:
+                # Σ f11 rr gx / den with gx of :func:`_creep_rows` (row 0)
                 for ip in range(npt):
-                    den += cbuf[w, ip, CB_F11] * cbuf[w, ip, CB_RR] * cbuf[w, ip, CB_RR]
-                if den > 0.0:
-                    # Σ f11 rr gx / den with gx of :func:`_creep_rows` (row 0)
-                    for ip in range(npt):
-                        f = cbuf[w, ip, CB_F11] * cbuf[w, ip, CB_RR] / (den * v)
-                        yc = cbuf[w, ip, CB_YC]
-                        ro = 5 + 2 * int(cbuf[w, ip, CB_SIDE])
-                        cwork[6, 0] += f
-                        cwork[6, 1] += f * psi
-                        cwork[6, 3] -= f * psi * cbuf[w, ip, CB_RR]
-                        cwork[6, 4] += f * (-yc + psi * cbuf[w, ip, CB_LEAD])
-                        cwork[6, ro] -= f * psi * rail_vel
+                    f = cbuf[w, ip, CB_F11] * cbuf[w, ip, CB_RR] / (den * v)
+                    yc = cbuf[w, ip, CB_YC]
+                    ro = 5 + 2 * int(cbuf[w, ip, CB_SIDE])
+                    cwork[6, 0] += f
+                    cwork[6, 1] += f * psi
+                    cwork[6, 3] -= f * psi * cbuf[w, ip, CB_RR]
+                    cwork[6, 4] += f * (-yc + psi * cbuf[w, ip, CB_LEAD])
+                    cwork[6, ro] -= f * psi * rail_vel
         fwy0 = 0.0
         fwz0 = 0.0
         fwy1 = 0.0
