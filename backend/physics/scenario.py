@@ -228,6 +228,9 @@ class SolverSpec(_Strict):
                             "fast), every contact point in its own slot (branches: continuous on "
                             "conformal pairs) or auto (branches only for a wheel whose one-slot table "
                             "jumps across the wheel)")
+    overlapping_points: Literal["share", "sum"] = Field(
+        "share", description="contact points of one wheel whose Hertz patches overlap: share their force "
+                           "(one conformal region counted once) or sum each point's own Hertz force")
     spin: Literal["quasi_static", "dynamic"] = Field(
         "quasi_static", description="wheelset spin perturbation: quasi-static (Σ r Fx = 0) or the pitch DOF")
     rail_velocity_in_creepage: bool = Field(

@@ -82,7 +82,8 @@ CP_SEMI_A = 15  # conical: semi-axis a coefficient a = c_a N^(1/3) [m/N^(1/3)]
 CP_SEMI_B = 16
 CP_SPIN_QS = 17  # 1: wheelset spin perturbation quasi-static (Σ r Fx = 0), pitch DOF frozen
 CP_RAIL_VELOCITY = 18  # 1: rail mass velocities enter the creepages (stiff f/v damping on the rail DOFs)
-NCP = 19
+CP_SHARE_OVERLAPS = 19  # 1: points of one wheel whose Hertz patches overlap share their force
+NCP = 20
 
 # --- contact table fields (ntab, ny, K, NTF) ------------------------------------------
 # only what the time loop reads: the principal curvatures enter through T_HERTZ_C and the

@@ -82,6 +82,10 @@ class TrackAssembly:
     # 65–80 km/h) or "auto" (branches only for a pair whose one-slot table jumps; the yard
     # examples' [solver] contact_points)
     points: str = "lowest"
+    # points of one wheel whose Hertz patches overlap: "share" their force (the kernel's
+    # share_overlaps: one conformal region counted once, however many table points lie in it) or
+    # "sum" each point's own Hertz force
+    overlaps: str = "share"
 
 
 def bridge_point_jumps(points: np.ndarray) -> np.ndarray:
@@ -355,6 +359,8 @@ def profile_contact(
         raise ValueError(f"contact.creep: unknown {creep!r}; accepted: {sorted(CREEP_LAWS)}")
     if assembly.points not in TABLE_POINTS:
         raise ValueError(f"TrackAssembly.points: unknown {assembly.points!r}; accepted: {list(TABLE_POINTS)}")
+    if assembly.overlaps not in OVERLAPS:
+        raise ValueError(f"TrackAssembly.overlaps: unknown {assembly.overlaps!r}; accepted: {list(OVERLAPS)}")
     cache: dict[tuple[int, int], tuple[int, int]] = {}
     tables = []
     labels = []
@@ -433,6 +439,7 @@ def profile_contact(
     cp[L.CP_K_POINTS] = kk
     cp[L.CP_SPIN_QS] = 1.0 if quasi_static_spin else 0.0
     cp[L.CP_RAIL_VELOCITY] = 1.0 if rail_velocity_in_creepage else 0.0
+    cp[L.CP_SHARE_OVERLAPS] = 1.0 if assembly.overlaps == "share" else 0.0
     desc = (f"profile tables: {len(tables)} wheels, K = {kk}, y in ±{assembly.y_max * 1e3:.0f} mm "
             f"(step {assembly.step * 1e3:g} mm), yaw in ±{assembly.yaw_max * 1e3:.0f} mrad "
             f"(step {assembly.yaw_step * 1e3:g} mrad, bilinear), climb limit {assembly.climb_limit * 1e3:.0f} mm")
@@ -463,6 +470,8 @@ def lowest_point(points: np.ndarray) -> np.ndarray:
 #: what the solver's yaw tables hold per node (:attr:`TrackAssembly.points`); "auto": "lowest",
 #: and "branches" for a wheel whose one-slot table jumps across the wheel (:func:`table_jumps`)
 TABLE_POINTS = ("auto", "lowest", "branches")
+#: what points of one wheel with overlapping Hertz patches carry (:attr:`TrackAssembly.overlaps`)
+OVERLAPS = ("share", "sum")
 #: Vertical approach above a node's lowest gap beyond which a table point carries no load [m]: a
 #: branch's continuation past its end (:func:`branch_points`) stops once its gap is this far above the
 #: lowest. The wheel's vertical approach is the normal Hertz approach δ = C_h N^(2/3) (Johnson 1985,
@@ -513,11 +522,13 @@ def branch_points(table: G.WheelRailYawTable, track: G.WheelsetTrack, max_jump: 
     point's load without a step and releases it as the surfaces separate at the rate the profiles
     give, not at a fixed lift per cell. The kernel's interpolation drops a slot where its nearest
     node is invalid (:func:`~backend.physics.contact.geometry.wheel_rail_table_interpolate_yaw`):
-    with every node next to an invalid one open, a point ends only where its gap has opened. Each
-    gap minimum keeps its own Hertz force: two minima closer than the patch size (a conformal
-    region) are not solved as one patch, which over-estimates the stiffness where both are loaded
-    (Piotrowski & Chollet 2005, Vehicle System Dynamics 43:455–483, on multi-point and conformal
-    contact; one patch per conformal region is issue 20, Build 2).
+    with every node next to an invalid one open, a point ends only where its gap has opened. Where
+    the surfaces are conformal a node holds several minima and continuations within one contact
+    patch (on worn pairs up to 13 of them, some at the same rail point). Summed, their Hertz forces
+    would count that region several times; the kernel lets points of one wheel whose Hertz
+    ellipses overlap share their force (``kernel.contact.share_overlaps``, the default
+    ``TrackAssembly.overlaps = "share"``). The patch stays a set of Hertz ellipses, not one
+    non-Hertzian patch (Piotrowski & Chollet 2005, Vehicle System Dynamics 43:455–483).
     """
     raw = np.asarray(table.points, dtype=float)
     npsi, ny, _kraw, nf = raw.shape

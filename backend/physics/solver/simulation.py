@@ -43,11 +43,12 @@ from .profile_contact import TrackAssembly, profile_contact
 #: Version of the dynamics' results: a change that moves them (not a speed-up) raises it, and
 #: a stored speed decision made by another version is recomputed by the nightly check
 #: (``decisions.service.inputs_digest`` includes it).
-DYNAMICS_MODEL_VERSION = 3
+DYNAMICS_MODEL_VERSION = 4
 DYNAMICS_MODEL_HISTORY = {
     1: "a run starting mid-line began on full track irregularity (its fade-in sat at the line's start)",
     2: "the irregularity fades in over the 10 m ahead of each run's own start",
     3: "a generated gauge component is held within the sections' gauge tolerance (track.tolerance)",
+    4: "contact points of one wheel whose Hertz ellipses overlap share their force (multi-point tables)",
 }
 _CONTACT_CACHE: OrderedDict[str, tuple[ContactSetup, np.ndarray]] = OrderedDict()
 _PROFILE_CACHE: dict[str, Any] = {}
@@ -148,7 +149,8 @@ def _contact(scenario: Scenario, n_wheelsets: int, wheel_profiles, rail_profiles
     assembly = TrackAssembly(gauge=pr.gauge_mm / 1e3, measuring_depth=pr.measuring_depth_mm / 1e3,
                              inclination=pr.inclination, flange_back=pr.flange_back_mm / 1e3,
                              wheel_radius=params.wheel_radius, step=sol.table_step_mm / 1e3,
-                             y_max=TrackAssembly.y_max + 0.5 * widening, points=sol.contact_points)
+                             y_max=TrackAssembly.y_max + 0.5 * widening, points=sol.contact_points,
+                             overlaps=sol.overlapping_points)
     # share tables between identical profile pairs; cache across calls (speed sweeps)
     uniq: dict[str, tuple] = {}
     for wl, wr in pairs:

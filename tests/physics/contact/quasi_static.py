@@ -5,6 +5,10 @@ Each contact point k at vertical approach a has the normal penetration (a − g_
 Hertz force N_k = ((a − g_k) cos δ_k / C_k)^{3/2} (Johnson 1985, "Contact Mechanics", §4.2; C_k the
 exact Hertz coefficient of the point's curvatures); the wheel's vertical load is Σ N_k cos δ_k and
 the approach that carries a given load is found by bisection (the load rises with the approach).
+Points of the wheel whose Hertz patches overlap share their force as the solver's kernel does
+(``kernel.contact.share_overlaps``; :func:`shared_forces` is an independent numpy form of that rule,
+checked against the kernel in tests/physics/solver/test_overlapping_patches.py); ``share=False``
+sums each point's own Hertz force.
 """
 
 from __future__ import annotations
@@ -45,17 +49,43 @@ def online_sweep(track, side: str, ys: np.ndarray, yaw: float, max_points: int =
     return augment_table(None, YOUNG, POISSON, raw)
 
 
-def _forces(pts: np.ndarray, approach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def shared_forces(n: np.ndarray, a: np.ndarray, b: np.ndarray, lat_rail: np.ndarray, lead: np.ndarray,
+                  angle: np.ndarray) -> np.ndarray:
+    """(rows, K) forces N_i² / (N_i + Σ_j o_ij N_j) of points with Hertz forces ``n`` and semi-axes
+    ``a`` (longitudinal), ``b`` (along the profile), o_ij = max(0, 1 − r_ij) with r_ij² =
+    (Δlead / (a_i + a_j))² + (Δlat_rail / mean(cos angle) / (b_i + b_j))²."""
+    ra = a[:, :, None] + a[:, None, :]
+    rb = b[:, :, None] + b[:, None, :]
+    cos = np.cos(angle)
+    c = np.maximum(0.5 * (cos[:, :, None] + cos[:, None, :]), 0.1)
+    ds = np.abs(lat_rail[:, :, None] - lat_rail[:, None, :]) / c
+    dx = np.abs(lead[:, :, None] - lead[:, None, :])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.sqrt((dx / ra) ** 2 + (ds / rb) ** 2)
+    o = np.where((ra > 0.0) & (rb > 0.0) & (r < 1.0), 1.0 - r, 0.0)
+    k = n.shape[1]
+    o[:, np.arange(k), np.arange(k)] = 1.0
+    den = np.einsum("rij,rj->ri", o, n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(den > 0.0, n * n / den, 0.0)
+
+
+def _forces(pts: np.ndarray, approach: np.ndarray, share: bool = True) -> tuple[np.ndarray, np.ndarray]:
     valid = pts[..., L.T_VALID] > 0.5
     pen = np.where(valid, (approach[:, None] - pts[..., L.T_GAP]) * pts[..., L.T_COS_ANGLE], 0.0)
     hc = np.where(valid, pts[..., L.T_HERTZ_C], 1.0)
     n = np.where(pen > 0.0, np.maximum(pen, 0.0) / hc, 0.0) ** 1.5
+    if share and n.shape[1] > 1:
+        cbrt = np.cbrt(n)
+        n = shared_forces(n, pts[..., L.T_SEMI_A] * cbrt, pts[..., L.T_SEMI_B] * cbrt, pts[..., L.T_LAT_RAIL],
+                          pts[..., L.T_LEAD], pts[..., L.T_ANGLE])
     return n.sum(axis=1), (n * pts[..., L.T_COS_ANGLE]).sum(axis=1)
 
 
-def equilibrium(pts: np.ndarray, load: float) -> tuple[np.ndarray, np.ndarray]:
+def equilibrium(pts: np.ndarray, load: float, share: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Approach [m] and total normal force Σ N_k [N] at which each row of ``pts`` (n, K, NTF)
-    carries the vertical ``load`` [N] (bisection to 1e-12 m)."""
+    carries the vertical ``load`` [N] (bisection to 1e-12 m); ``share``: overlapping patches share
+    their force (the solver's default)."""
     valid = pts[..., L.T_VALID] > 0.5
     if not np.all(valid.any(axis=1)):
         raise ValueError("a row without any contact point")
@@ -63,11 +93,11 @@ def equilibrium(pts: np.ndarray, load: float) -> tuple[np.ndarray, np.ndarray]:
     hi = lo + 5e-3
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        low = _forces(pts, mid)[1] < load
+        low = _forces(pts, mid, share)[1] < load
         lo = np.where(low, mid, lo)
         hi = np.where(low, hi, mid)
     a = 0.5 * (lo + hi)
-    return a, _forces(pts, a)[0]
+    return a, _forces(pts, a, share)[0]
 
 
 def largest_step(values: np.ndarray, dy: float, span: float = 1e-4) -> np.ndarray:

@@ -100,6 +100,10 @@ KNOWN = {
     ("branches", "S1002/60E1", 0.0): 29.6, ("branches", "S1002/60E1", 0.012): 7.2,
     ("branches", "iter288", 0.0): 28.1, ("branches", "iter288", 0.012): 38.5,
     ("branches", "S1002/site_b_hr", 0.0): 17.0, ("branches", "S1002/site_b_hr", 0.012): 15.2,
+    # where LMA/60N's flange root comes into contact (y 6.28 mm) the force steps by ≈ 1 P0 in the exact
+    # geometry too; overlapping patches sharing their force lower the exact step (101.1 → 97.9 % P0) more
+    # than the table's (101.2 → 100.2 %): summed, the excess there is 0.09 %
+    ("branches", "LMA/60N", 0.0): 2.3,
 }
 
 

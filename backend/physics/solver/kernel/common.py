@@ -108,7 +108,8 @@ CB_LR = 20
 CB_PN = 21
 CB_LEAD = 22  # longitudinal position of the point relative to the wheelset centre, track axes [m]
 CB_NPT = 23  # row 0 only: the number of points of the wheelset
-NCB = 24
+CB_SHARE = 24  # the point's share of its Hertz force where its patch overlaps another's (pass A)
+NCB = 25
 
 # creep damping block per wheelset (implicit treatment, :func:`creep_filter`): local DOF order
 # wheelset x, y, z, roll, yaw, left rail y, z, right rail y, z

@@ -33,6 +33,7 @@ from ..layout import (
     CP_RAIL_VELOCITY,
     CP_SEMI_A,
     CP_SEMI_B,
+    CP_SHARE_OVERLAPS,
     CP_SHEAR_MODULUS,
     CP_SPIN_QS,
     CP_Y_LIMIT,
@@ -129,6 +130,7 @@ from .common import (
     CB_NPT,
     CB_PN,
     CB_RR,
+    CB_SHARE,
     CB_SIDE,
     CB_SPIN,
     CB_T0Z,
@@ -357,6 +359,74 @@ def saturated_spin(cbuf, w, npt, v, dom, den):
     return b
 
 
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def patch_overlap(cbuf, w, i, j):
+    """How far the Hertz patches of points i and j of one wheel overlap: 1 − r, 0 when apart.
+
+    r is the distance between the points in units of the sum of their semi-axes, longitudinally
+    (the leads, semi-axes a) and along the profile (the rail lateral positions over the mean
+    cosine of the contact angles, semi-axes b): r ≥ 1 where the two ellipses do not reach each other.
+    """
+    rb = cbuf[w, i, CB_B] + cbuf[w, j, CB_B]
+    ds = abs(cbuf[w, i, CB_LR] - cbuf[w, j, CB_LR]) / max(0.5 * (cbuf[w, i, CB_N0Z] + cbuf[w, j, CB_N0Z]), 0.1)
+    if not (ds < rb):
+        return 0.0
+    ra = cbuf[w, i, CB_A] + cbuf[w, j, CB_A]
+    if not (ra > 0.0):
+        return 0.0
+    dx = abs(cbuf[w, i, CB_LEAD] - cbuf[w, j, CB_LEAD])
+    r2 = (dx / ra) ** 2 + (ds / rb) ** 2
+    if r2 >= 1.0:
+        return 0.0
+    return 1.0 - math.sqrt(r2)
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def share_overlaps(cbuf, w, start, stop):
+    """Points start … stop−1 of one wheel whose Hertz patches overlap share their force.
+
+    Each point's Hertz force N_i (from its own penetration) becomes N_i' = N_i s_i with
+    s_i = N_i / (N_i + Σ_j o_ij N_j), o_ij the overlap of the two patches
+    (:func:`patch_overlap`, 0 for patches apart, 1 for coincident points). Points whose patches do
+    not touch keep their Hertz forces; n coincident equal points carry one point's force between
+    them; a small patch inside a large one carries ≈ N_small²/N_large and leaves the large one's
+    force nearly unchanged. Every factor is continuous in the points' positions and penetrations,
+    so a point entering or leaving another's patch changes the forces without a step. The
+    semi-axes follow the shared force as Hertz's (a, b ∝ N^(1/3)) and with them Kalker's
+    coefficients (f11, f22 ∝ ab, f23 ∝ (ab)^(3/2), f33 ∝ (ab)²).
+
+    This is a multi-Hertzian treatment (each point its own ellipse, in the line of Pascal &
+    Sauvage 1993, Vehicle System Dynamics 22 suppl.: 263–275), not a non-Hertzian patch: it
+    removes the multiple counting of one conformal region by several table points (a table
+    holds every gap minimum and, past a minimum's end, its continuation: several points within
+    one patch where the surfaces are conformal), but the shape and stiffness of a conformal
+    patch stay those of the Hertz ellipses (Kik & Piotrowski 1996, or Ayasse & Chollet 2005,
+    would be the patch itself).
+    """
+    if stop - start < 2:
+        return
+    for i in range(start, stop):
+        ni = cbuf[w, i, CB_N]
+        den = ni
+        for j in range(start, stop):
+            if j != i:
+                den += patch_overlap(cbuf, w, i, j) * cbuf[w, j, CB_N]
+        cbuf[w, i, CB_SHARE] = ni / den if den > 0.0 else 1.0
+    for i in range(start, stop):
+        s = cbuf[w, i, CB_SHARE]
+        if s >= 1.0:
+            continue
+        c3 = s ** (1.0 / 3.0)
+        c2 = c3 * c3
+        cbuf[w, i, CB_N] *= s
+        cbuf[w, i, CB_A] *= c3
+        cbuf[w, i, CB_B] *= c3
+        cbuf[w, i, CB_F11] *= c2
+        cbuf[w, i, CB_F22] *= c2
+        cbuf[w, i, CB_F23] *= s
+        cbuf[w, i, CB_F33] *= c2 * c2
+
+
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline=SECTION_INLINE)
 def contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk_tab, trk_work, frames,
                    record, rec_wheel, rec_pts, status, cbuf, tp_all):
@@ -380,6 +450,7 @@ def contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk
     ylim = cp[CP_Y_LIMIT]
     ntf = int(tab_header[0, 4])
     kpts = int(cp[CP_K_POINTS])
+    share = model != 0 and kpts > 1 and cp[CP_SHARE_OVERLAPS] > 0.5
     for w in range(ws.shape[0]):
         ibody = int(ws[w, W_BODY])
         o = 6 * ibody
@@ -466,6 +537,7 @@ def contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk
                     status[0] = DERAILED if yrel == yrel else DIVERGED
                     status[1] = iw
                 continue
+            first = npt
             for k in range(kpts):
                 if model == 0:
                     if k > 0:
@@ -577,7 +649,10 @@ def contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk
                 cbuf[w, npt, CB_LR] = lr
                 cbuf[w, npt, CB_PN] = pn
                 cbuf[w, npt, CB_LEAD] = rx
+                cbuf[w, npt, CB_SHARE] = 1.0
                 npt += 1
+            if share:
+                share_overlaps(cbuf, w, first, npt)
         cbuf[w, 0, CB_NPT] = npt
 
 
