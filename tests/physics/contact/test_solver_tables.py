@@ -87,9 +87,10 @@ def _excess(setup, track, a, yaw):
     return s_tab - near, ys[:s_tab.size], s_tab, s_ref
 
 
-# measured on this model (excess over the exact step, % of P0): where the bound is not met
+# measured on this model (excess over the exact step, % of P0; overlapping patches sharing their force in
+# both the table and the exact geometry): where the bound is not met
 KNOWN = {
-    ("lowest", "LMA/60N", 0.0): 41.1, ("lowest", "LMA/60N", 0.012): 40.1,
+    ("lowest", "LMA/60N", 0.0): 44.4, ("lowest", "LMA/60N", 0.012): 42.6,
     ("lowest", "heavy-haul/60E1", 0.0): 160.6, ("lowest", "heavy-haul/60E1", 0.012): 151.2,
     ("lowest", "iter288", 0.0): 39.4, ("lowest", "iter288", 0.012): 38.5,
     ("lowest", "predicted-90000km", 0.0): 46.0, ("lowest", "predicted-90000km", 0.012): 162.4,
@@ -99,7 +100,7 @@ KNOWN = {
     # drops it with the minimum; continuous (test_branch_tables_approach_has_no_step), not the exact transfer
     ("branches", "S1002/60E1", 0.0): 29.6, ("branches", "S1002/60E1", 0.012): 7.2,
     ("branches", "iter288", 0.0): 28.1, ("branches", "iter288", 0.012): 38.5,
-    ("branches", "S1002/site_b_hr", 0.0): 17.0, ("branches", "S1002/site_b_hr", 0.012): 15.2,
+    ("branches", "S1002/site_b_hr", 0.0): 19.3, ("branches", "S1002/site_b_hr", 0.012): 17.4,
     # where LMA/60N's flange root comes into contact (y 6.28 mm) the force steps by ≈ 1 P0 in the exact
     # geometry too; overlapping patches sharing their force lower the exact step (101.1 → 97.9 % P0) more
     # than the table's (101.2 → 100.2 %): summed, the excess there is 0.09 %
