@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from backend.physics.profiles import read_profile
-from backend.physics.scenario import scenario_from_dict
+from backend.physics.scenario import ScenarioError, scenario_from_dict
 from backend.physics.solver.kernel.common import (
     CB_A,
     CB_B,
@@ -37,6 +37,7 @@ from backend.physics.solver.kernel.common import (
     NCB,
 )
 from backend.physics.solver.kernel.contact import share_overlaps
+from backend.physics.solver.profile_contact import TrackAssembly, profile_contact
 from backend.physics.solver.simulation import simulate
 
 from .conftest import JIT_DISABLED
@@ -170,3 +171,14 @@ def test_branch_tables_of_a_conformal_worn_pair_carry_the_one_slot_tables_loads(
     assert hi == pytest.approx(hi_ref, rel=0.05)
     _lo_sum, hi_sum = _load_case("branches", "sum")
     assert hi_sum > 1.3 * hi_ref
+
+
+def test_unknown_overlap_rule_is_refused_naming_the_choices():
+    """A scenario's [solver] overlapping_points outside share / sum names the field and the choices;
+    so does a TrackAssembly built in code."""
+    with pytest.raises(ScenarioError, match=r"solver\.overlapping_points.*'share'.*'sum'"):
+        scenario_from_dict({"solver": {"overlapping_points": "max"}})
+    w = read_profile(WORN / "wheel_axle1_left.whl")
+    r = read_profile(WORN / "rail_R600_right_300_left.ban")
+    with pytest.raises(ValueError, match=r"TrackAssembly.overlaps: unknown 'max'; accepted: \['share', 'sum'\]"):
+        profile_contact([(w, w)], r, r, TrackAssembly(overlaps="max"))
