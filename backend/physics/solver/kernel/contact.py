@@ -853,7 +853,9 @@ def contact_forces(q, qd, s_ref, v, body, ws, rail, cp, tab_header, tab_data, tr
 
     Each pass runs once per evaluation with its loop over the wheelsets inside: inlined into
     :func:`.rhs.rhs`, a pass's array arguments are bound (and reference-counted) once per call, so
-    a call per wheelset would repeat that for every wheelset.
+    a call per wheelset would repeat that for every wheelset. :func:`.rhs.rhs` calls the two passes
+    itself (one level of inlining compiles faster than two); this entry serves the checked Python
+    entries (:mod:`.checked`).
     """
     contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk_tab, trk_work, frames, record,
                    rec_wheel, rec_pts, status, cbuf, tp_all)

@@ -22,7 +22,7 @@ from .common import (
     FASTMATH,
     SECTION_INLINE,
 )
-from .contact import contact_forces
+from .contact import contact_loads, contact_points
 from .couplers import coupler_forces
 from .frames import inertial_loads
 from .motor import motor_forces, running_resistance
@@ -105,8 +105,13 @@ def rhs(
     motor_forces(q, qd, v, vdot, body, ws, lim, lim_tab, gp, frames, record, rec_lim, status, acc)
     running_resistance(v, body, gp, acc)
     lumped_rail_forces(q, qd, rail, nbd, acc)
-    contact_forces(q, qd, s_ref, v, body, ws, rail, cp, tab_header, tab_data, trk, trk_tab, trk_work, frames, acc,
-                   record, rec_wheel, rec_pts, status, cbuf, tp_all, cdamp, cwork)
+    # the two contact passes of :func:`.contact.contact_forces`, called here rather than through it:
+    # numba inlines a section by deep-copying its IR block by block, each block with the whole
+    # variable scope, so inlining the two passes inside contact_forces and then contact_forces
+    # into rhs (nested) cost ~4 s of first compile more than inlining each pass once (same code)
+    contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk_tab, trk_work, frames, record,
+                   rec_wheel, rec_pts, status, cbuf, tp_all)
+    contact_loads(q, v, body, ws, rail, cp, trk, trk_work, acc, record, rec_wheel, rec_pts, cbuf, cdamp, cwork)
     if trk[0, TK_ON] > 0.5:
         flexible_rail_accelerations(q, qd, ws, trk, trk_tab, trk_modal, trk_work, acc)
     divide_by_masses(body, rail, cp, acc)
