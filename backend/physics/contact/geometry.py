@@ -284,7 +284,10 @@ def _place_wheel_local(w_lat, w_h, fb_half, r0, y_local, zc_up, phi_local, psi_l
         out_z[i] = zc_up + r0 - yw * s + zw * c
 
 
-@njit(cache=True)
+# One explicit signature: the callers pass literal flags and bounds (0, 1), for which numba would
+# otherwise compile a specialisation per combination of literals (four, ~0.5 s of compile each).
+@njit("void(float64[::1], float64[::1], int64, int64, float64, float64, int64, int64, float64[::1], int64[::1], "
+      "float64[::1], int64)", cache=True)
 def _rasterize(py, pz, i_start, i_end, y0, dy, ngrid, upper, env, seg, frac, stride):
     """Lower (upper=0) or upper (upper=1) envelope on a uniform grid of the polyline through
     points i_start, i_start+stride, …, i_end (segments of ``stride`` points)."""
@@ -634,7 +637,8 @@ def _alloc_work(nw, nr, ngrid):
             np.empty(ngrid), np.empty(ngrid), np.empty(64 * NFIELD))
 
 
-@njit(cache=True)
+# inlined into its compiled callers: no library of its own to build (and optimise once more)
+@njit(cache=True, inline="always")
 def _side_eval(y_local, zc_up, phi_local, psi_local, rdy, rdz, rho, w_lat, w_h, w_kap, r_lat, r_h, r_ang, r_kap,
                geo, kmax, window, prominence, out, work):
     wy, wz, wx, ry, rz, env_w, env_r, seg_w, seg_r, frac_w, frac_r, gap, gapc, cand = work
@@ -1065,9 +1069,10 @@ class WheelsetTrack:
             sd = self._sides[side]
             out = np.zeros(4 * NFIELD)
             work = _alloc_work(sd.wheel.lateral.size, sd.rail.lateral.size, int(sd.geo[8]))
-            n, gmin, edge = _side_eval(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, sd.wheel.lateral, sd.wheel.height,
-                                       sd.wheel.curvature, sd.rail.lateral, sd.rail.height, sd.rail.angle,
-                                       sd.rail.curvature, sd.geo, 4, 1e-3, 1e-7, out, work)
+            # _side_eval's body (_side_eval itself is inlined into compiled callers only)
+            n, gmin, edge = _side_contacts(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, sd.wheel.lateral, sd.wheel.height,
+                                           sd.wheel.curvature, sd.rail.lateral, sd.rail.height, sd.rail.angle,
+                                           sd.rail.curvature, sd.geo, 4, 1e-3, 1e-7, out, *work)
             if n == 0 or edge:
                 raise NoContactError(
                     f"{side} wheel ({sd.wheel.source!r}) and rail ({sd.rail.source!r}) do not touch on the rail head "
@@ -1347,6 +1352,9 @@ def _track_slots(raw: np.ndarray, nres: np.ndarray, kslots: int, max_jump: float
 
 @njit(cache=True)
 def _track_slots_kernel(raw, nres, kslots, max_jump, last):
+    # Element loops and a hand-written stable sort rather than slice copies and
+    # np.argsort(kind="mergesort"): a slice assignment compiles numba's shape-mismatch error
+    # formatting (str, f-strings) and the argsort its merge sort, ~3 s of first compile together.
     ny, _, nf = raw.shape
     out = np.zeros((ny, kslots, nf))
     for i in range(ny):
@@ -1364,9 +1372,13 @@ def _track_slots_kernel(raw, nres, kslots, max_jump, last):
                     pp[m] = p
                     ss[m] = sl
                     m += 1
-        order = np.argsort(d[:m], kind="mergesort")
-        assigned = np.full(n, -1, np.int64)
-        free = np.ones(kslots, np.bool_)
+        order = _stable_argsort(d, m)
+        assigned = np.empty(n, np.int64)
+        for p in range(n):
+            assigned[p] = -1
+        free = np.empty(kslots, np.bool_)
+        for sl in range(kslots):
+            free[sl] = True
         for q in order:
             if d[q] > max_jump or assigned[pp[q]] >= 0 or not free[ss[q]]:
                 continue
@@ -1380,13 +1392,32 @@ def _track_slots_kernel(raw, nres, kslots, max_jump, last):
                     assigned[p] = sl
                     free[sl] = False
                     break
-        last[:] = np.nan
+        for sl in range(kslots):
+            last[sl] = np.nan
         for p in range(n):
             sl = assigned[p]
             if sl >= 0:
-                out[i, sl, :] = raw[i, p, :]
+                for f in range(nf):
+                    out[i, sl, f] = raw[i, p, f]
                 last[sl] = raw[i, p, F_LAT_RAIL]
     return out
+
+
+# one explicit signature: type inference meets the call first with a literal count (m = 0)
+@njit("int64[::1](float64[::1], int64)", cache=True)
+def _stable_argsort(d, m):
+    """Indices that sort d[:m] ascending, equal values in index order, NaN last: the order of
+    np.argsort(d[:m], kind="mergesort") (insertion sort; m is a few dozen pairs)."""
+    order = np.empty(m, np.int64)
+    for k in range(m):
+        key = d[k]
+        j = k
+        # move k before every earlier element it is strictly less than (NaN is greater than all)
+        while j > 0 and (key < d[order[j - 1]] or (np.isnan(d[order[j - 1]]) and not np.isnan(key))):
+            order[j] = order[j - 1]
+            j -= 1
+        order[j] = k
+    return order
 
 
 def _raw_wheel_table(track, side, ys, psi, max_points, window, prominence):

@@ -381,7 +381,9 @@ def patch_overlap(cbuf, w, i, j):
     return 1.0 - math.sqrt(r2)
 
 
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+# One explicit signature: type inference reaches the call first with literal bounds (0) and would
+# compile a specialisation for each before the int64 one it keeps.
+@njit("void(float64[:, :, ::1], int64, int64, int64)", cache=True, fastmath=FASTMATH, error_model="numpy")
 def share_overlaps(cbuf, w, start, stop):
     """Points start … stop−1 of one wheel whose Hertz patches overlap share their force.
 
