@@ -67,6 +67,21 @@ MAX_PLAN_POINTS = 400_000
 _MAX_DPSI = 0.05
 
 
+@njit(cache=True, inline="always")
+def _search_right(a, v):
+    """``np.searchsorted(a, v, side="right")`` for a scalar ``v``: numba's bisection and NaN order,
+    without compiling its generic searchsorted (one per array layout) and comparison helpers."""
+    lo = 0
+    hi = a.size
+    while lo < hi:
+        mid = lo + ((hi - lo) >> 1)
+        if v != v or a[mid] <= v:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
 @njit(cache=True)
 def track_geometry_at(s, sections, plan_s, plan_x, plan_y, plan_psi, rail_base, nominal_gauge, out):
     """Evaluate the compiled line geometry at chainage ``s``.
@@ -98,7 +113,7 @@ def track_geometry_at(s, sections, plan_s, plan_x, plan_y, plan_psi, rail_base, 
             out[k] = np.nan
         return
     n = sections.shape[0]
-    i = np.searchsorted(sections[:, SEC_START], s, side="right") - 1
+    i = _search_right(sections[:, SEC_START], s) - 1
     if i < 0:
         i = 0
     if i > n - 1:
@@ -139,7 +154,7 @@ def track_geometry_at(s, sections, plan_s, plan_x, plan_y, plan_psi, rail_base, 
         out[6] = plan_x[m - 1] + d * math.cos(plan_psi[m - 1])
         out[7] = plan_y[m - 1] + d * math.sin(plan_psi[m - 1])
         return
-    j = np.searchsorted(plan_s, s, side="right") - 1
+    j = _search_right(plan_s, s) - 1
     if j < 0:
         j = 0
     if j > m - 2:
