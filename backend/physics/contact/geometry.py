@@ -1419,8 +1419,9 @@ def _track_slots_kernel(raw, nres, kslots, max_jump, last):
     return out
 
 
-# one explicit signature: type inference meets the call first with a literal count (m = 0)
-@njit("int64[::1](float64[::1], int64)", cache=True)
+# inlined: no library of its own (type inference meets the call first with a literal count, m = 0,
+# and would compile that specialisation too)
+@njit(cache=True, inline="always")
 def _stable_argsort(d, m):
     """Indices that sort d[:m] ascending, equal values in index order, NaN last: the order of
     np.argsort(d[:m], kind="mergesort") (insertion sort; m is a few dozen pairs)."""
