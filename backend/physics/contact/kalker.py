@@ -85,8 +85,7 @@ def _lagrange_inverse(c0, c25, c50, nu):
     return 1.0 / inv
 
 
-# inlined: called with the literal column 0 … 3, each of which would compile its own specialisation
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _table_coef(table, irow, fac, icoef, nu):
     col = 3 * icoef
     c0 = (1.0 - fac) * table[irow, col] + fac * table[irow + 1, col]
