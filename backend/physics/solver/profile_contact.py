@@ -355,12 +355,9 @@ def profile_contact(
     creep damping f22/v ≈ 1 MN s/m acts on a 300 kg rail mass and bounds the step at
     ≈ 0.1 ms; the error is the rail's elastic lateral/vertical velocity against the wheel's.
     """
-    if creep not in CREEP_LAWS:
-        raise ValueError(f"contact.creep: unknown {creep!r}; accepted: {sorted(CREEP_LAWS)}")
+    _check_options(creep, assembly.overlaps)
     if assembly.points not in TABLE_POINTS:
         raise ValueError(f"TrackAssembly.points: unknown {assembly.points!r}; accepted: {list(TABLE_POINTS)}")
-    if assembly.overlaps not in OVERLAPS:
-        raise ValueError(f"TrackAssembly.overlaps: unknown {assembly.overlaps!r}; accepted: {list(OVERLAPS)}")
     cache: dict[tuple[int, int], tuple[int, int]] = {}
     tables = []
     labels = []
@@ -432,21 +429,43 @@ def profile_contact(
         data[i, :block.size] = block
     cp = np.zeros(L.NCP)
     cp[L.CP_MODEL] = 1
-    cp[L.CP_CREEP] = CREEP_LAWS[creep]
     cp[L.CP_SHEAR_MODULUS] = young_modulus / (2.0 * (1.0 + poisson_ratio))
     cp[L.CP_POISSON] = poisson_ratio
     cp[L.CP_Y_LIMIT] = assembly.climb_limit
     cp[L.CP_K_POINTS] = kk
-    cp[L.CP_SPIN_QS] = 1.0 if quasi_static_spin else 0.0
-    cp[L.CP_RAIL_VELOCITY] = 1.0 if rail_velocity_in_creepage else 0.0
-    cp[L.CP_SHARE_OVERLAPS] = 1.0 if assembly.overlaps == "share" else 0.0
     desc = (f"profile tables: {len(tables)} wheels, K = {kk}, y in ±{assembly.y_max * 1e3:.0f} mm "
             f"(step {assembly.step * 1e3:g} mm), yaw in ±{assembly.yaw_max * 1e3:.0f} mrad "
             f"(step {assembly.yaw_step * 1e3:g} mrad, bilinear), climb limit {assembly.climb_limit * 1e3:.0f} mm")
     if branched:
         desc += f"; branch tables (the one-slot table jumped) for {', '.join(branched)}"
-    return ContactSetup(cp, header, data, desc, tuple(sorted(jumps, key=lambda j: -j["jump_mm"])),
-                        tuple(labels)), index
+    setup = ContactSetup(cp, header, data, desc, tuple(sorted(jumps, key=lambda j: -j["jump_mm"])),
+                         tuple(labels))
+    return with_contact_options(setup, creep=creep, quasi_static_spin=quasi_static_spin,
+                                rail_velocity_in_creepage=rail_velocity_in_creepage,
+                                overlaps=assembly.overlaps), index
+
+
+def _check_options(creep: str, overlaps: str) -> None:
+    if creep not in CREEP_LAWS:
+        raise ValueError(f"contact.creep: unknown {creep!r}; accepted: {sorted(CREEP_LAWS)}")
+    if overlaps not in OVERLAPS:
+        raise ValueError(f"TrackAssembly.overlaps: unknown {overlaps!r}; accepted: {list(OVERLAPS)}")
+
+
+def with_contact_options(setup: ContactSetup, *, creep: str, quasi_static_spin: bool,
+                         rail_velocity_in_creepage: bool, overlaps: str) -> ContactSetup:
+    """``setup`` with the kernel's contact options set on a copy of its parameter vector.
+
+    The creep law, the spin model, the rail velocity in the creepage and the overlap rule are
+    read by the kernel at run time; the tables do not depend on them, so a cached setup serves
+    every combination (``simulation._contact``)."""
+    _check_options(creep, overlaps)
+    cp = setup.cp.copy()
+    cp[L.CP_CREEP] = CREEP_LAWS[creep]
+    cp[L.CP_SPIN_QS] = 1.0 if quasi_static_spin else 0.0
+    cp[L.CP_RAIL_VELOCITY] = 1.0 if rail_velocity_in_creepage else 0.0
+    cp[L.CP_SHARE_OVERLAPS] = 1.0 if overlaps == "share" else 0.0
+    return replace(setup, cp=cp)
 
 
 def lowest_point(points: np.ndarray) -> np.ndarray:

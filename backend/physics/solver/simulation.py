@@ -38,7 +38,7 @@ from .engine import (
     time_step_bound,
 )
 from .line_samples import LineSamples, from_track
-from .profile_contact import TrackAssembly, profile_contact
+from .profile_contact import TrackAssembly, profile_contact, with_contact_options
 
 #: Version of the dynamics' results: a change that moves them (not a speed-up) raises it, and
 #: a stored speed decision made by another version is recomputed by the nightly check
@@ -155,14 +155,18 @@ def _contact(scenario: Scenario, n_wheelsets: int, wheel_profiles, rail_profiles
     uniq: dict[str, tuple] = {}
     for wl, wr in pairs:
         uniq.setdefault(_digest(wl, wr), (wl, wr))
-    key = _digest(rl, rr, assembly, sol.creep, sol.spin, sol.rail_velocity_in_creepage, *[k for k in uniq], tuple(_digest(a, b) for a, b in pairs))
-    if key in _CONTACT_CACHE:
-        _CONTACT_CACHE.move_to_end(key)
-        return _CONTACT_CACHE[key]
-    canon = [uniq[_digest(a, b)] for a, b in pairs]
+    spin_qs = sol.spin == "quasi_static"
+    # the key holds what the tables depend on; the run-time options go on a copy of the cached setup
+    key = _digest(rl, rr, replace(assembly, overlaps=""), *[k for k in uniq], tuple(_digest(a, b) for a, b in pairs))
     try:
-        setup, index = profile_contact(canon, rl, rr, assembly, creep=sol.creep,
-                                       quasi_static_spin=sol.spin == "quasi_static",
+        if key in _CONTACT_CACHE:
+            _CONTACT_CACHE.move_to_end(key)
+            setup, index = _CONTACT_CACHE[key]
+            return with_contact_options(setup, creep=sol.creep, quasi_static_spin=spin_qs,
+                                        rail_velocity_in_creepage=sol.rail_velocity_in_creepage,
+                                        overlaps=sol.overlapping_points), index
+        canon = [uniq[_digest(a, b)] for a, b in pairs]
+        setup, index = profile_contact(canon, rl, rr, assembly, creep=sol.creep, quasi_static_spin=spin_qs,
                                        rail_velocity_in_creepage=sol.rail_velocity_in_creepage)
     except ValueError as exc:
         raise ProfileContactError(f"profiles: {exc}") from None

@@ -182,3 +182,21 @@ def test_unknown_overlap_rule_is_refused_naming_the_choices():
     r = read_profile(WORN / "rail_R600_right_300_left.ban")
     with pytest.raises(ValueError, match=r"TrackAssembly.overlaps: unknown 'max'; accepted: \['share', 'sum'\]"):
         profile_contact([(w, w)], r, r, TrackAssembly(overlaps="max"))
+
+
+def test_a_changed_overlap_rule_reuses_the_cached_tables():
+    """The tables do not depend on the overlap rule, the creep law or the spin model: the kernel reads
+    those from the parameter vector. A run that changes only them reuses the cached tables (the same
+    array, not rebuilt) with its own flags on a copy, and the earlier setup keeps its flags."""
+    from backend.physics.solver import layout as L
+    from backend.physics.solver.simulation import _contact
+    from backend.physics.vehicle import parameter_set
+
+    params = parameter_set("Zhou2023")
+    data = tomllib.loads((ROOT / "examples" / "zhou2023-yard.toml").read_text())
+    share, _ = _contact(scenario_from_dict(data), 4, None, None, params)
+    data["solver"].update(overlapping_points="sum", creep="linear")
+    summed, _ = _contact(scenario_from_dict(data), 4, None, None, params)
+    assert summed.table_data is share.table_data
+    assert (share.cp[L.CP_SHARE_OVERLAPS], summed.cp[L.CP_SHARE_OVERLAPS]) == (1.0, 0.0)
+    assert share.cp[L.CP_CREEP] != summed.cp[L.CP_CREEP]
