@@ -259,32 +259,49 @@ def _warm() -> float:
     return time.perf_counter() - t
 
 
-def yard_matrix() -> None:
-    """Issue 6 "Done when" 2: the yard example for 1 and 6 cars at 5–25 km/h (long; not a test)."""
+def yard_matrix(tracks: list[str], cars_list: tuple[int, ...] = (1, 6), rail_velocity: bool = False,
+                speeds: tuple[float, ...] = (5.0, 10.0, 15.0, 20.0, 25.0)) -> None:
+    """The yard example for 1 and 6 cars at 5–25 km/h on each track model, with where the largest
+    Q/P and H occur (long; not a test). ΔP/P̄ is the largest |P − P0| / P0 after the first 0.2 s
+    (the settling of the static state); the RTF is the loop's wall over the simulated time.
+    ``rail_velocity``: the rails' velocities in the creepages (``solver.rail_velocity_in_creepage``)."""
     import numpy as np
 
     from backend.physics.scenario import load_scenario
     from backend.physics.solver.simulation import simulate
 
     sc = load_scenario(EXAMPLE)
-    print("cars speed outcome  sim_s  wall_s  dt       maxQ/P  maxH_kN  lead-outer-flange  attack(c1,c2) mrad")
-    for cars in (1, 6):
-        for v in (5.0, 10.0, 15.0, 20.0, 25.0):
-            r = simulate(sc, cars=cars, speed_kmh=v)
-            ch = r.channels
-            s = ch["wheelset_chainage"][0]
-            c1 = (s > 36) & (s < 68)
-            c2 = (s > 86) & (s < 118)
-            ang = ch["wheel_max_contact_angle"]
-            flange = (np.mean(ang[0][c1] > 0.5), np.mean(ang[1][c2] > 0.5))
-            att = ch["attack_angle"][0]
-            qp = max(w["max_q_over_p"] for w in r.summary["wheels"])
-            h = max(a["max_axle_lateral_force_kN"] for a in r.summary["axles"])
-            sm = r.summary
-            print(f"{cars:4d} {v:5.0f} {sm['outcome']['status']:9s} {sm['simulated_time_s']:6.1f} "
-                  f"{sm['wall_time_s']:7.1f} {sm['time_step_s']:.2e} {qp:6.2f} {h:8.1f} "
-                  f"{flange[0]:.2f}/{flange[1]:.2f}          {np.median(att[c1]) * 1e3:+.1f}, "
-                  f"{np.median(att[c2]) * 1e3:+.1f}", flush=True)
+    sc.solver.rail_velocity_in_creepage = rail_velocity
+    print(f"rail velocities in the creepages: {rail_velocity}")
+    print(f"machine load average: {os.getloadavg()[0]:.2f}; reference kernel {statistics.median(reference_us()):.3f} µs per unit")
+    print("cars km/h track     outcome    max Q/P (car axle side @ m)  max H kN (car axle @ m)  max dP/P0  "
+          "roll mrad  spread mm  gap mm  dt us  RTF")
+    for cars in cars_list:
+        for v in speeds:
+            for track in tracks:
+                r = simulate(sc, cars=cars, speed_kmh=v, track=track)
+                ch, sm = r.channels, r.summary
+                t = np.asarray(ch["time"])
+                i0 = min(t.size - 1, int(np.searchsorted(t, t[0] + 0.2)))
+                p = np.asarray(ch["wheel_vertical_force_P"])
+                q = np.asarray(ch["wheel_lateral_force_Q"])
+                qp = np.where(p > 1.0, q / np.maximum(p, 1.0), 0.0)
+                iw, it = np.unravel_index(int(np.argmax(qp)), qp.shape)
+                labels = r.model.wheel_labels
+                s_w = np.asarray(ch["wheelset_chainage"])
+                fy = np.asarray(ch["wheel_lateral_force_track"])
+                h = np.abs(fy[0::2] + fy[1::2])
+                ws, ih = np.unravel_index(int(np.argmax(h)), h.shape)
+                p0 = np.asarray(r.model.static_wheel_load)[:, None]
+                dp = float(np.max(np.abs(p[:, i0:] - p0) / p0))
+                car, axle, side = labels[iw]
+                hc, ha = r.model.wheelset_labels[ws]
+                print(f"{cars:4d} {v:4.0f} {track:9s} {sm['outcome']['status']:10s} "
+                      f"{qp.max():5.3f} ({car} {axle} {side:5s} @ {s_w[iw // 2, it]:5.1f})  "
+                      f"{h.max() / 1e3:6.1f} ({hc} {ha} @ {s_w[ws, ih]:5.1f})        {dp:5.2f}  "
+                      f"{sm['max_rail_roll_mrad']:9.1f}  {sm['max_gauge_spreading_mm']:9.2f}  "
+                      f"{sm['min_air_gap_mm']:6.2f}  {sm['time_step_s'] * 1e6:5.0f}  {sm['real_time_factor']:.3f}",
+                      flush=True)
 
 
 def main() -> None:
@@ -294,6 +311,10 @@ def main() -> None:
                     help="track models to time (default both)")
     ap.add_argument("--yard-matrix", action="store_true",
                     help="run the yard example for 1 and 6 cars at 5-25 km/h and print the key results")
+    ap.add_argument("--rail-velocity", action="store_true",
+                    help="--yard-matrix: the rails' velocities in the creepages (solver.rail_velocity_in_creepage)")
+    ap.add_argument("--speeds", type=float, nargs="+", default=[5.0, 10.0, 15.0, 20.0, 25.0],
+                    help="--yard-matrix: speeds [km/h]")
     ap.add_argument("--guard", action="store_true",
                     help="CI performance guard: exit 1 when the 1-car step exceeds the allowed multiple of a "
                          "reference kernel (RAILWEAR_PERF_GUARD_MAX_RATIO, default GUARD_MAX_RATIO)")
@@ -301,7 +322,8 @@ def main() -> None:
     if args.guard:
         sys.exit(guard(float(os.environ.get("RAILWEAR_PERF_GUARD_MAX_RATIO") or GUARD_MAX_RATIO)))
     if args.yard_matrix:
-        yard_matrix()
+        yard_matrix(args.track, (1,) if args.quick else (1, 6), rail_velocity=args.rail_velocity,
+                    speeds=tuple(args.speeds))
         return
     print(f"machine load average: {os.getloadavg()[0]:.2f} (2 cores shared; figures are noisy under load)")
     with tempfile.TemporaryDirectory() as cache:

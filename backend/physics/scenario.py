@@ -234,7 +234,8 @@ class SolverSpec(_Strict):
     spin: Literal["quasi_static", "dynamic"] = Field(
         "quasi_static", description="wheelset spin perturbation: quasi-static (Σ r Fx = 0) or the pitch DOF")
     rail_velocity_in_creepage: bool = Field(
-        False, description="rail-mass velocities in the creepages (stiff; needs a ~0.1 ms step)")
+        False, description="lumped track: the rail masses' velocities in the creepages (stiff; needs a ~0.1 ms "
+                           "step); the flexible track's rail velocities always enter them")
     creep_damping: Literal["auto", "implicit", "explicit"] = Field(
         "auto", description="creep forces' f/v damping of the wheelset rates: explicit (the stable step "
                             "shrinks as the speed falls), implicit (a linearly implicit correction: "
@@ -283,9 +284,6 @@ class Scenario(_Strict):
     def _one_rail_model(self) -> Scenario:
         if self.track.model == "flexible" and self.solver.rail == "rigid":
             raise ValueError("track.model 'flexible' and solver.rail 'rigid' exclude each other; give one")
-        if self.track.model == "flexible" and self.solver.rail_velocity_in_creepage:
-            raise ValueError("solver.rail_velocity_in_creepage is for the lumped rail masses; the flexible "
-                             "track's rail velocities do not enter the creepages")
         return self
 
     @field_validator("channels")

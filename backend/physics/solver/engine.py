@@ -284,6 +284,58 @@ def _flexible_contact_bound(model: TrainModel, contact: ContactSetup, line: Line
     return (2.0 / omega if omega > 0 else float("inf")), omega
 
 
+def rail_point_mobility(model: TrainModel, s_ref: float) -> np.ndarray:
+    """(n_wheels, 2): the inverse effective mass [1/kg] of each wheel's contact point on its
+    flexible rail, head lateral (y + h φ) and vertical. The window's modes are mass-normalised, so
+    a force F at the point accelerates it by Σ φ_m(x)² F (h² Σ φ_m(x)² for the roll modes, loaded
+    by the moment h F)."""
+    trk, tab = model.track.trk, model.track.tab
+    head = trk[0, L.TK_HEAD]
+    blocks = [int(trk[0, L.TK_BLOCK + d]) for d in range(4)]
+    out = np.zeros((model.n_wheels, 2))
+    for iw in range(model.n_wheels):
+        w = iw // 2
+        win = int(model.ws[w, L.W_CAR])
+        x = s_ref + model.body[int(model.ws[w, L.W_BODY]), L.B_OFFSET] - trk[win, L.TK_X0]
+        u = min(max(x / trk[0, L.TK_DX], 0.0), tab.shape[0] - 1.000001)
+        i = int(u)
+        sh = tab[i] * (1.0 - (u - i)) + tab[i + 1] * (u - i)
+        g = [float(np.sum(sh[blocks[d]:blocks[d + 1]] ** 2)) for d in range(3)]
+        out[iw] = (g[0] + head * head * g[2], g[1])
+    return out
+
+
+def rail_creep_rate(model: TrainModel, contact: ContactSetup, line: LineSamples, q: np.ndarray, s_ref: float,
+                    v: float) -> float:
+    """λ = max c G [1/s] over the leading car's wheels at state q: the creep damping c = ∂F/∂v of
+    the rail's own rate in the creepage (f/v, Kalker) on the effective mass 1/G of the wheel's
+    contact point on its flexible rail (:func:`rail_point_mobility`)."""
+    mob = rail_point_mobility(model, s_ref)
+    _, rec = accelerations(model, contact, line, q, np.zeros_like(q), s_ref, v, record=True)
+    lam = 0.0
+    for w in range(min(4, model.ws.shape[0])):
+        c = rec["creep_damping"][w]
+        for side in range(2):
+            for k in range(2):
+                j = 5 + 2 * side + k
+                lam = max(lam, float(c[j, j]) * mob[2 * w + side, k])
+    return lam
+
+
+def _rail_creep_bound(model: TrainModel, contact: ContactSetup, line: LineSamples, q0: np.ndarray,
+                      s_ref: float, v: float) -> tuple[float, float]:
+    """(Δt bound, λ_max) of the creep damping on the flexible rails' contact points, explicit.
+
+    Zhai's velocity update is the two-step Adams–Bashforth rule, stable on ẋ = −λ x for λΔt ≤ 1
+    (:func:`rail_creep_rate` gives λ). Taken at the static state and in flange contact (the flange
+    point's creep coefficients are the largest)."""
+    if v <= 1e-3 or int(contact.cp[L.CP_CREEP]) == 0:
+        return float("inf"), 0.0
+    lam = max(rail_creep_rate(model, contact, line, q, s_ref, v)
+              for q in (q0, _flange_state(model, contact, line, q0, s_ref, v)))
+    return (1.0 / lam if lam > 0 else float("inf")), lam
+
+
 def _flange_state(model: TrainModel, contact: ContactSetup, line: LineSamples, q0: np.ndarray, s_ref: float,
                   v: float, angle: float = 0.9) -> np.ndarray:
     """``q0`` with the leading wheelset shifted right 0.3 mm beyond where its right wheel's steepest
@@ -350,6 +402,16 @@ def time_step_bound(model: TrainModel, contact: ContactSetup, line: LineSamples,
         if und < best["time_step_bound_s"]:
             best["time_step_bound_s"] = und
             best["omega_max_rad_s"] = omega
+        if contact.cp[L.CP_RAIL_VELOCITY] > 0.5:
+            # the rails' rates in the creepages: the creep damping on the rails' contact points,
+            # explicit with either creep treatment (kernel.creep_filter solves the wheelsets only)
+            creep_bound, lam = _rail_creep_bound(model, contact, line, q0, s_ref, v)
+            # creep damping grows as N^(2/3): the load factor once more on top of the N^(1/3) below
+            creep_bound *= load_factor ** (-1.0 / 3.0)
+            best["rail_creep_bound_s"] = creep_bound
+            best["rail_creep_lambda_per_s"] = lam
+            if creep_bound < best["time_step_bound_s"]:
+                best["time_step_bound_s"] = creep_bound
     best["load_factor"] = load_factor
     best["linear_bound_s"] = best["time_step_bound_s"]
     best["time_step_bound_s"] = best["time_step_bound_s"] * load_factor ** (-1.0 / 3.0)

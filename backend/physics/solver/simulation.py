@@ -67,6 +67,10 @@ IMPLICIT_MAX_STEP = 3.0e-4
 #: used only when it lengthens the step by more than this factor
 IMPLICIT_MIN_GAIN = 1.4
 RAMP_LENGTH = 10.0  # [m] fade-in of the irregularity ahead of the start
+#: Smallest step the engine chooses itself (a scenario may not ask below MIN_TIME_STEP_S): the
+#: flexible rails' velocities in the creepages bound the explicit step at ≈ 1e-6 s at 10 km/h
+#: (the creep damping f/v on the rail head's ≈ 5 kg effective mass, engine._rail_creep_bound)
+MIN_AUTO_TIME_STEP_S = 1e-7
 
 
 class ProfileContactError(ScenarioError):
@@ -112,11 +116,13 @@ def _digest(*objs) -> str:
 
 
 def _contact(scenario: Scenario, n_wheelsets: int, wheel_profiles, rail_profiles, params):
+    """The contact setup and the table index per wheelset and side."""
     sol = scenario.solver
+    rail_velocity = sol.rail_velocity_in_creepage
     if sol.contact == "conical":
         cc = ConicalContact(conicity=sol.conicity, contact_angle=float(np.arctan(sol.conicity)), creep=sol.creep,
                             quasi_static_spin=sol.spin == "quasi_static",
-                            rail_velocity_in_creepage=sol.rail_velocity_in_creepage)
+                            rail_velocity_in_creepage=rail_velocity)
         return ContactSetup(cc.parameter_vector(params.wheel_radius)), np.zeros((n_wheelsets, 2))
     pr = scenario.profiles
     # wheel profile per wheelset/side
@@ -163,11 +169,11 @@ def _contact(scenario: Scenario, n_wheelsets: int, wheel_profiles, rail_profiles
             _CONTACT_CACHE.move_to_end(key)
             setup, index = _CONTACT_CACHE[key]
             return with_contact_options(setup, creep=sol.creep, quasi_static_spin=spin_qs,
-                                        rail_velocity_in_creepage=sol.rail_velocity_in_creepage,
+                                        rail_velocity_in_creepage=rail_velocity,
                                         overlaps=sol.overlapping_points), index
         canon = [uniq[_digest(a, b)] for a, b in pairs]
         setup, index = profile_contact(canon, rl, rr, assembly, creep=sol.creep, quasi_static_spin=spin_qs,
-                                       rail_velocity_in_creepage=sol.rail_velocity_in_creepage)
+                                       rail_velocity_in_creepage=rail_velocity)
     except ValueError as exc:
         raise ProfileContactError(f"profiles: {exc}") from None
     _CONTACT_CACHE[key] = (setup, index)
@@ -309,6 +315,14 @@ def _line_cached(scenario: Scenario, train_length: float, mirror: bool, irregula
     return out
 
 
+def _stiffest(stab: dict) -> str:
+    """What sets a stability bound, for messages."""
+    if stab.get("rail_creep_bound_s", float("inf")) * stab.get("load_factor", 2.0) ** (-1.0 / 3.0) \
+            <= stab["time_step_bound_s"] * (1 + 1e-9):
+        return f"the rails' creep damping, λ = {stab['rail_creep_lambda_per_s']:.3g} 1/s"
+    return f"stiffest mode ω = {stab['omega_max_rad_s']:.4g} rad/s"
+
+
 def _couple_track(model, scenario: Scenario, track: str | None, s_ref_start: float) -> str:
     """Put the scenario's track model under ``model`` (the flexible rails' window placed at the
     start); returns the model's name."""
@@ -319,8 +333,6 @@ def _couple_track(model, scenario: Scenario, track: str | None, s_ref_start: flo
         return name
     if scenario.solver.rail == "rigid":
         raise ScenarioError("track: the flexible track and solver.rail 'rigid' exclude each other")
-    if scenario.solver.rail_velocity_in_creepage:
-        raise ScenarioError("solver.rail_velocity_in_creepage: not with the flexible track")
     params = track_parameters("flexible").with_(rail=RAIL_SECTIONS[scenario.track.rail_section],
                                                 fastener=FASTENERS[scenario.track.fastener])
     offs = model.body[model.ws[:, L.W_BODY].astype(int), L.B_OFFSET]
@@ -449,9 +461,11 @@ def simulate(
     track_model = _couple_track(model, scenario, track, s_ref_start)
     q0 = static_state(model, contact, samples, s_ref_start, v0)
     dt = time_step_s if time_step_s is not None else scenario.solver.time_step_s
+    dt_given = dt is not None
     field = "solver.time_step_s"
     creep_damping = scenario.solver.creep_damping
     v_min = float(sp[:, 1].min())
+    stab: dict = {}
     if creep_damping == "auto":
         # explicit while it allows the step (cheaper per step); implicit where the creep damping
         # f/v would force a smaller one (low speed)
@@ -462,7 +476,7 @@ def simulate(
         else:
             creep_damping = "explicit" if explicit_dt * IMPLICIT_MIN_GAIN >= DEFAULT_MAX_STEP else "implicit"
     if creep_damping == "implicit" or scenario.solver.creep_damping != "auto":
-        rail = None if scenario.solver.creep_damping != "auto" or "rail_contact_bound_s" not in stab else \
+        rail = None if "rail_contact_bound_s" not in stab else \
             (stab["rail_contact_bound_s"], stab["rail_contact_omega_rad_s"])
         stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping=creep_damping,
                                rail_contact=rail)
@@ -473,12 +487,15 @@ def simulate(
         dt = min(cap, 0.9 * stab["time_step_bound_s"])
     elif dt > stab["time_step_bound_s"]:
         raise TimeStepError(f"{field}: {dt:.3g} s exceeds the stability bound {stab['time_step_bound_s']:.3g} s "
-                            f"(stiffest mode ω = {stab['omega_max_rad_s']:.4g} rad/s, {creep_damping} creep damping "
-                            f"at {v_min * 3.6:.1f} km/h); use a smaller step")
-    if dt < MIN_TIME_STEP_S:
-        raise TimeStepError(f"{field}: the step {dt:.3g} s is below the {MIN_TIME_STEP_S:g} s minimum (the stability "
+                            f"({_stiffest(stab)}, {creep_damping} creep damping at {v_min * 3.6:.1f} km/h); "
+                            "use a smaller step")
+    floor = MIN_TIME_STEP_S if dt_given else MIN_AUTO_TIME_STEP_S
+    if dt < floor:
+        raise TimeStepError(f"{field}: the step {dt:.3g} s is below the {floor:g} s minimum (the stability "
                             f"bound with {creep_damping} creep damping at {v_min * 3.6:.1f} km/h is "
-                            f"{stab['time_step_bound_s']:.3g} s); use solver.creep_damping = 'auto' or 'implicit'")
+                            f"{stab['time_step_bound_s']:.3g} s: {_stiffest(stab)}); use solver.creep_damping = "
+                            "'auto' or 'implicit'" + (", or leave solver.rail_velocity_in_creepage off"
+                                                      if scenario.solver.rail_velocity_in_creepage else ""))
     t_max = max_simulated_time_s or scenario.solver.max_simulated_time_s
     duration = (s_ref_stop - s_ref_start) / float(sp[:, 1].min()) * 1.02 + 0.01
     if t_max is not None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -154,3 +155,70 @@ def test_the_rail_contact_bound_is_linearised_once(monkeypatch):
     assert res.summary["outcome"]["status"] == "completed"
     assert res.summary["stability"]["creep_damping"] == "implicit"
     assert len(calls) == 1
+
+
+def _flexible_setup(monkeypatch, speed_kmh: float, **solver):
+    """(model, contact, line, q0, s_ref, v) of a 1-car yard run on the flexible track, captured
+    where the engine takes its step bound (the run itself is not made)."""
+    from backend.physics.solver import engine, simulation
+
+    seen = {}
+
+    def capture(model, contact, line, s_ref, v, q0=None, **kwargs):
+        seen.update(model=model, contact=contact, line=line, q0=q0, s_ref=s_ref, v=v)
+        raise _Captured
+
+    monkeypatch.setattr(simulation, "time_step_bound", capture)
+    sc = _yard(solver=_yard().solver.model_copy(update=solver))
+    with pytest.raises(_Captured):
+        simulate(sc, cars=1, speed_kmh=speed_kmh, track="flexible", max_simulated_time_s=0.01)
+    return tuple(seen[k] for k in ("model", "contact", "line", "q0", "s_ref", "v")) + (engine,)
+
+
+class _Captured(Exception):
+    pass
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="linearises a 384-DOF model")
+def test_rail_creep_bound_is_where_the_linearised_step_map_turns_unstable(monkeypatch):
+    """With the rails' velocities in the creepages, the creep damping c = f22/v acts on the rail
+    head's contact point, whose effective mass on the window's mass-normalised modes is
+    1/Σφ² ≈ 5 kg (the roll modes: ρI₀/h² ≈ 17 kg/m at the head). Zhai's velocity update is the
+    two-step Adams–Bashforth rule, stable on ẋ = −λx for λΔt ≤ 1 (Zhai 1996; Hairer & Wanner,
+    Solving ODEs II, the AB2 stability interval [−1, 0]). Check against the one-step map of the
+    linearised wheelset on its window's 2 × 189 modes at 10 km/h: spectral radius ≤ 1 + 1e-6 at
+    0.8 / λ, above 1.2 at 2 / λ."""
+    from backend.physics.solver.zhai import zhai_step_matrix
+
+    model, contact, line, q0, s_ref, v, engine = _flexible_setup(monkeypatch, 10.0, rail_velocity_in_creepage=True)
+    lam = engine.rail_creep_rate(model, contact, line, q0, s_ref, v)
+    m_eff = 1.0 / engine.rail_point_mobility(model, s_ref)[0, 0]
+    assert 2.0 < m_eff < 10.0
+    off = model.track.offset
+    dofs = np.concatenate([engine._wheelset_dofs(model, 0), np.arange(off, off + 2 * model.track.modes)])
+    jq, jv = engine.linearise(model, contact, line, q0, np.zeros_like(q0), s_ref, v, dofs=dofs)
+
+    def radius(dt):
+        return float(np.max(np.abs(np.linalg.eigvals(zhai_step_matrix(jq, jv, dt)))))
+
+    assert radius(0.8 / lam) <= 1.0 + 1e-6
+    assert radius(2.0 / lam) > 1.2
+
+
+def test_rail_velocity_in_the_creepages_sets_the_flexible_step(monkeypatch):
+    """``solver.rail_velocity_in_creepage`` is accepted on the flexible track; the step bound then
+    includes the rails' creep damping (``rail_creep_bound_s``), far below the contact bound at
+    10 km/h, and the engine may choose a step below the 1e-5 s a scenario may ask for."""
+    from backend.physics.solver import engine
+
+    sc = scenario_from_dict({"line": {"name": "zhou2023-yard"}, "speed": {"constant_kmh": 10.0},
+                             "solver": {"rail_velocity_in_creepage": True}, "track": {"model": "flexible"}})
+    assert sc.solver.rail_velocity_in_creepage and sc.track.model == "flexible"
+    model, contact, line, q0, s_ref, v, _ = _flexible_setup(monkeypatch, 10.0, rail_velocity_in_creepage=True)
+    with_rail = engine.time_step_bound(model, contact, line, s_ref, v, q0=q0, creep_damping="implicit")
+    assert with_rail["rail_creep_bound_s"] < 0.1 * with_rail["rail_contact_bound_s"]
+    assert with_rail["time_step_bound_s"] < 1e-5
+    model, contact, line, q0, s_ref, v, _ = _flexible_setup(monkeypatch, 10.0)
+    without = engine.time_step_bound(model, contact, line, s_ref, v, q0=q0, creep_damping="implicit")
+    assert "rail_creep_bound_s" not in without
+    assert without["time_step_bound_s"] > 5e-5
