@@ -44,6 +44,15 @@ DEFAULT_STEP_S = 2.0e-4
 #: The explicit creep damping's stability bound grows about linearly with speed: ≈ 5e-5 s at
 #: 5 km/h, 2e-4 s at 25 km/h [s per km/h] (a scenario forcing ``creep_damping = "explicit"``).
 EXPLICIT_STEP_S_PER_KMH = 9e-6
+#: The flexible track's time step when the scenario gives none [s]: the contact on the rails'
+#: modes bounds it at 7.07e-5 s on the yard example (docs/track.md, "Step").
+FLEXIBLE_STEP_S = 7.0e-5
+#: The flexible track's cost per step and car over the lumped track's: 8.00 against 2.65 µs,
+#: `benchmarks/dynamics.py --track lumped flexible` (docs/track.md, "Cost"), rounded up.
+FLEXIBLE_COST_FACTOR = 3.5
+#: With the rails' velocities in the creepages the flexible track's step is bounded by their creep
+#: damping, ≈ proportional to speed: 8.9e-7 s at 10 km/h (engine.rail_creep_rate) [s per km/h].
+RAIL_CREEP_STEP_S_PER_KMH = 8.9e-8
 #: Most cases of one sweep (speeds × states × seeds).
 MAX_SWEEP_CASES = 400
 #: Most mileage steps of one forecast: ``to_km / step_km`` (the depth step control may split a
@@ -157,12 +166,15 @@ def run_estimate(scenario: Scenario, extent: tuple[float, float], *, cars: int, 
         raise _over(f"{prefix}speed", f"the run covers {length / 1e3:.3g} km at {v_kmh:g} km/h: {duration:,.0f} s "
                     f"simulated, over the {MAX_SIMULATED_TIME_S:g} s limit; raise the speed, shorten the run "
                     f"({prefix}line.start_chainage_m / end_chainage_m) or set {prefix}solver.max_simulated_time_s")
+    flexible = scenario.track.model == "flexible"
     if sol.time_step_s is not None:
         dt = sol.time_step_s
+    elif flexible and sol.rail_velocity_in_creepage:
+        dt = min(FLEXIBLE_STEP_S, 0.9 * RAIL_CREEP_STEP_S_PER_KMH * v_kmh)
     elif sol.creep_damping == "explicit":
-        dt = min(DEFAULT_STEP_S, 0.9 * EXPLICIT_STEP_S_PER_KMH * v_kmh)
+        dt = min(FLEXIBLE_STEP_S if flexible else DEFAULT_STEP_S, 0.9 * EXPLICIT_STEP_S_PER_KMH * v_kmh)
     else:
-        dt = DEFAULT_STEP_S
+        dt = FLEXIBLE_STEP_S if flexible else DEFAULT_STEP_S
     steps = math.ceil(duration / dt)
     rec_every = max(1, round(1.0 / (sol.record_rate_hz * dt)))
     n_wheelsets = 4 * cars
@@ -175,8 +187,8 @@ def run_estimate(scenario: Scenario, extent: tuple[float, float], *, cars: int, 
                     f"channels {scenario.channels} would take {size / 2**30:.1f} GiB, over the "
                     f"{MAX_RECORD_BYTES / 2**30:g} GiB limit; lower the record rate, shorten the run or drop the "
                     "'contact_points' / 'state' channels")
-    cpu = steps * cars * STEP_CPU_S_PER_CAR + RUN_SETUP_CPU_S
-    return Estimate(cpu, f"{steps:,} steps of {dt:.3g} s × {cars} car(s)")
+    cpu = steps * cars * STEP_CPU_S_PER_CAR * (FLEXIBLE_COST_FACTOR if flexible else 1.0) + RUN_SETUP_CPU_S
+    return Estimate(cpu, f"{steps:,} steps of {dt:.3g} s × {cars} car(s)" + (" on the flexible track" if flexible else ""))
 
 
 def simulation_estimate(session: Session, row: Any, *, cars: int | None, speed_kmh: float | None) -> Estimate:
