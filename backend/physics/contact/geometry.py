@@ -47,6 +47,8 @@ import numpy as np
 from numba import njit
 from scipy.signal import savgol_filter
 
+from backend.physics.bisect import search_left
+
 from .errors import ContactInputError, NoContactError, check_finite
 
 __all__ = [
@@ -345,22 +347,6 @@ def _rasterize(py, pz, i_start, i_end, y0, dy, ngrid, upper, env, seg, frac, str
         i = j
 
 
-@njit(cache=True, inline="always")
-def _search_left(a, v):
-    """``np.searchsorted(a, v)`` for a scalar ``v``: numba's bisection and NaN order (NaN last),
-    without compiling its generic searchsorted and comparison helpers (~0.5 s of first compile)."""
-    lo = 0
-    hi = a.size
-    while lo < hi:
-        mid = lo + ((hi - lo) >> 1)
-        x = a[mid]
-        if x < v or (v != v and x == x):
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
-
-
 @njit(cache=True)
 def _interp_seg(arr, i, t):
     return arr[i] + t * (arr[i + 1] - arr[i])
@@ -449,8 +435,8 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
     margin = 2e-3 + 1.2 * (r0 + 0.05) * abs(phi_local)
     s_lo = (y0 - margin - y_local) - fb_half
     s_hi = (y0 + (ngrid - 1) * dyg + margin - y_local) - fb_half
-    i_lo = _search_left(w_lat, s_lo) - 1
-    i_hi = _search_left(w_lat, s_hi) + 1
+    i_lo = search_left(w_lat, s_lo) - 1
+    i_hi = search_left(w_lat, s_hi) + 1
     if i_lo < 0:
         i_lo = 0
     if i_hi > w_lat.size - 1:

@@ -35,6 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from backend.physics.bisect import search_right
+
 from .line import Line, LineValidationError, section_end_values, validate_line
 
 #: Column layout of ``TrackGeometry.sections`` (one row per section).
@@ -65,21 +67,6 @@ PLAN_POINTS_TARGET = 200_000
 MAX_PLAN_POINTS = 400_000
 #: Largest heading change [rad] over one plan sub-interval of a transition.
 _MAX_DPSI = 0.05
-
-
-@njit(cache=True, inline="always")
-def _search_right(a, v):
-    """``np.searchsorted(a, v, side="right")`` for a scalar ``v``: numba's bisection and NaN order,
-    without compiling its generic searchsorted (one per array layout) and comparison helpers."""
-    lo = 0
-    hi = a.size
-    while lo < hi:
-        mid = lo + ((hi - lo) >> 1)
-        if v != v or a[mid] <= v:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
 
 
 @njit(cache=True)
@@ -113,7 +100,7 @@ def track_geometry_at(s, sections, plan_s, plan_x, plan_y, plan_psi, rail_base, 
             out[k] = np.nan
         return
     n = sections.shape[0]
-    i = _search_right(sections[:, SEC_START], s) - 1
+    i = search_right(sections[:, SEC_START], s) - 1
     if i < 0:
         i = 0
     if i > n - 1:
@@ -154,7 +141,7 @@ def track_geometry_at(s, sections, plan_s, plan_x, plan_y, plan_psi, rail_base, 
         out[6] = plan_x[m - 1] + d * math.cos(plan_psi[m - 1])
         out[7] = plan_y[m - 1] + d * math.sin(plan_psi[m - 1])
         return
-    j = _search_right(plan_s, s) - 1
+    j = search_right(plan_s, s) - 1
     if j < 0:
         j = 0
     if j > m - 2:
