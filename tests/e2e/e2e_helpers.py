@@ -15,6 +15,18 @@ from pathlib import Path
 from typing import Any
 
 
+def stack_env(name: str, request: Any, prefix: str) -> dict[str, str]:
+    """The environment of a ``railwear run`` without the demo: the embedded default, or (``name``
+    "postgres") a PostgreSQL database of its own (named from ``prefix``) and Redis."""
+    env = {"RAILWEAR_DEMO": "0", "RAILWEAR_ENV": "test"}
+    if name == "embedded":
+        return env
+    _, redis_url = request.getfixturevalue("postgres_urls")
+    database = request.getfixturevalue("make_postgres_database")(prefix)
+    return {**env, "RAILWEAR_DATABASE_URL": database.url, "RAILWEAR_BROKER_URL": redis_url,
+            "RAILWEAR_QUEUE": database.name}
+
+
 def find_free_port() -> int:
     import socket
 

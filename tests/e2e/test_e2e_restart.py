@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
-from e2e_helpers import processes_using
+from e2e_helpers import processes_using, stack_env
 
 from backend.commands.service import RestartPolicy
 from tests.service.conftest import DING, YARD
@@ -23,16 +23,6 @@ JOBS = {
     "wear_forecast": ("/api/v1/forecasts", {"scenario": {"scenario": DING}, "to_km": 40000.0,
                                             "step_km": 10000.0, "depth_step_mm": 0.0, "synthetic": True}),
 }
-
-
-def _stack_env(name: str, request) -> dict[str, str]:
-    env = {"RAILWEAR_DEMO": "0", "RAILWEAR_ENV": "test"}
-    if name == "embedded":
-        return env
-    _, redis_url = request.getfixturevalue("postgres_urls")
-    database = request.getfixturevalue("make_postgres_database")("e2e_restart_")
-    return {**env, "RAILWEAR_DATABASE_URL": database.url, "RAILWEAR_BROKER_URL": redis_url,
-            "RAILWEAR_QUEUE": database.name}
 
 
 def _parent_pid(pid: int) -> int | None:
@@ -76,7 +66,7 @@ EXPECTED_ROWS = {"simulation": 1, "sweep": 1, "wear_forecast": 8}
 
 @pytest.mark.parametrize("stack_name", ["embedded", "postgres"])
 def test_a_killed_worker_is_restarted_and_finishes_every_job_kind_once(railwear_run, request, stack_name):
-    run = railwear_run(_stack_env(stack_name, request)).start()
+    run = railwear_run(stack_env(stack_name, request, "e2e_restart_")).start()
     run.wait_healthy()
     for kind, (path, body) in JOBS.items():
         status, accepted = run.request("POST", path, body)
