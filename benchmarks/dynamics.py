@@ -300,7 +300,7 @@ def yard_matrix(tracks: list[str], cars_list: tuple[int, ...] = (1, 6), rail_vel
                       f"{qp.max():5.3f} ({car} {axle} {side:5s} @ {s_w[iw // 2, it]:5.1f})  "
                       f"{h.max() / 1e3:6.1f} ({hc} {ha} @ {s_w[ws, ih]:5.1f})        {dp:5.2f}  "
                       f"{sm['max_rail_roll_mrad']:9.1f}  {sm['max_gauge_spreading_mm']:9.2f}  "
-                      f"{sm['min_air_gap_mm']:6.2f}  {sm['time_step_s'] * 1e6:5.0f}  {sm['real_time_factor']:.3f}",
+                      f"{sm['min_air_gap_mm']:6.2f}  {sm['time_step_s'] * 1e6:5.3g}  {sm['real_time_factor']:.3f}",
                       flush=True)
 
 
