@@ -71,6 +71,13 @@ RAMP_LENGTH = 10.0  # [m] fade-in of the irregularity ahead of the start
 #: flexible rails' velocities in the creepages bound the explicit step at ≈ 1e-6 s at 10 km/h
 #: (the creep damping f/v on the rail head's ≈ 5 kg effective mass, engine._rail_creep_bound)
 MIN_AUTO_TIME_STEP_S = 1e-7
+#: The run summary's ``track_warnings`` entry for a flexible-track run without the rails' rates in
+#: the creepages (measured on the yard example, 1 car, docs/track.md and docs/studies/zhou2023.md)
+FLEXIBLE_WITHOUT_RAIL_VELOCITY = (
+    "flexible track without the rails' velocities in the creepages: the creep forces do not damp the rail head "
+    "against the wheel; on the yard example the wheel loads chatter at 5-20 km/h (H up to 276 kN) and at 25 km/h "
+    "dP/P is 0.81 against 0.34 with them; set solver.rail_velocity_in_creepage = true (a step of about 1e-6 s "
+    "at 10 km/h, docs/track.md)")
 
 
 class ProfileContactError(ScenarioError):
@@ -528,6 +535,9 @@ def simulate(
     res.summary["friction"] = {"left": {"tread": zones[0][0], "flange": zones[0][1]},
                                "right": {"tread": zones[1][0], "flange": zones[1][1]}}
     res.summary["contact_jumps"] = list(getattr(contact, "jumps", ()))
+    res.summary["rail_velocity_in_creepage"] = bool(scenario.solver.rail_velocity_in_creepage)
+    res.summary["track_warnings"] = [FLEXIBLE_WITHOUT_RAIL_VELOCITY] if (
+        track_model == "flexible" and not scenario.solver.rail_velocity_in_creepage) else []
     res.channels = _select(res.channels, scenario.channels)
     res.channels["static_axle_load"] = np.array(params.static_axle_load)
     # the flange coefficient per rail (what Nadal's limit takes); the tread's beside it

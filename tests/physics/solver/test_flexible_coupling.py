@@ -121,6 +121,24 @@ def test_scenario_refuses_flexible_with_a_rigid_rail():
         scenario_from_dict({**data, "solver": {}, "track": {"model": "flexible", "rail_section": "UIC54"}})
 
 
+def test_flexible_runs_without_the_rails_velocities_carry_a_warning():
+    """A flexible-track run without the rails' velocities in the creepages says so in its summary
+    (``track_warnings``: at 5–20 km/h the yard's wheel loads chatter without them, docs/track.md);
+    with them, and on the lumped track, there is no warning."""
+    without = simulate(_yard(), cars=1, speed_kmh=V_KMH, irregularity="none", track="flexible",
+                       max_simulated_time_s=0.02)
+    assert without.summary["rail_velocity_in_creepage"] is False
+    assert len(without.summary["track_warnings"]) == 1
+    assert "solver.rail_velocity_in_creepage = true" in without.summary["track_warnings"][0]
+    sc = _yard(solver=_yard().solver.model_copy(update={"rail_velocity_in_creepage": True}))
+    with_rates = simulate(sc, cars=1, speed_kmh=V_KMH, irregularity="none", track="flexible",
+                          max_simulated_time_s=0.002)
+    assert with_rates.summary["outcome"]["status"] == "completed"
+    assert with_rates.summary["time_step_s"] < 1e-5 and with_rates.summary["track_warnings"] == []
+    lumped = simulate(_yard(), cars=1, speed_kmh=V_KMH, irregularity="none", max_simulated_time_s=0.02)
+    assert lumped.summary["track_warnings"] == []
+
+
 def test_cli_simulate_track_flag(tmp_path, capsys):
     """``railwear simulate … --track flexible --json``: the summary names the track model and
     gives max_rail_roll_mrad, max_gauge_spreading_mm and min_air_gap_mm (the CLI contract)."""
