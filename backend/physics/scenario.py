@@ -234,8 +234,8 @@ class SolverSpec(_Strict):
     spin: Literal["quasi_static", "dynamic"] = Field(
         "quasi_static", description="wheelset spin perturbation: quasi-static (Σ r Fx = 0) or the pitch DOF")
     rail_velocity_in_creepage: bool = Field(
-        False, description="lumped track: the rail masses' velocities in the creepages (stiff; needs a ~0.1 ms "
-                           "step); the flexible track's rail velocities always enter them")
+        False, description="the rails' velocities in the creepages: the lumped rail masses' (stiff; needs a "
+                           "~0.1 ms step) or the flexible rail heads' (the engine then steps at ~1e-6 s at 10 km/h)")
     creep_damping: Literal["auto", "implicit", "explicit"] = Field(
         "auto", description="creep forces' f/v damping of the wheelset rates: explicit (the stable step "
                             "shrinks as the speed falls), implicit (a linearly implicit correction: "

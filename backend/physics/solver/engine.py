@@ -21,6 +21,7 @@ from backend.physics.vehicle.consist import TrainModel
 from . import kernel
 from . import layout as L
 from .kernel.checked import Workspace, check_state
+from .kernel.track import _shape_index as shape_index
 from .line_samples import LineSamples
 from .zhai import stability_bound
 
@@ -297,9 +298,8 @@ def rail_point_mobility(model: TrainModel, s_ref: float) -> np.ndarray:
         w = iw // 2
         win = int(model.ws[w, L.W_CAR])
         x = s_ref + model.body[int(model.ws[w, L.W_BODY]), L.B_OFFSET] - trk[win, L.TK_X0]
-        u = min(max(x / trk[0, L.TK_DX], 0.0), tab.shape[0] - 1.000001)
-        i = int(u)
-        sh = tab[i] * (1.0 - (u - i)) + tab[i + 1] * (u - i)
+        i, f = shape_index(trk, x)  # the kernel's cell on the mode-shape grid
+        sh = tab[i] * (1.0 - f) + tab[i + 1] * f
         g = [float(np.sum(sh[blocks[d]:blocks[d + 1]] ** 2)) for d in range(3)]
         out[iw] = (g[0] + head * head * g[2], g[1])
     return out

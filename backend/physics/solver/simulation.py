@@ -125,11 +125,10 @@ def _digest(*objs) -> str:
 def _contact(scenario: Scenario, n_wheelsets: int, wheel_profiles, rail_profiles, params):
     """The contact setup and the table index per wheelset and side."""
     sol = scenario.solver
-    rail_velocity = sol.rail_velocity_in_creepage
     if sol.contact == "conical":
         cc = ConicalContact(conicity=sol.conicity, contact_angle=float(np.arctan(sol.conicity)), creep=sol.creep,
                             quasi_static_spin=sol.spin == "quasi_static",
-                            rail_velocity_in_creepage=rail_velocity)
+                            rail_velocity_in_creepage=sol.rail_velocity_in_creepage)
         return ContactSetup(cc.parameter_vector(params.wheel_radius)), np.zeros((n_wheelsets, 2))
     pr = scenario.profiles
     # wheel profile per wheelset/side
@@ -176,11 +175,11 @@ def _contact(scenario: Scenario, n_wheelsets: int, wheel_profiles, rail_profiles
             _CONTACT_CACHE.move_to_end(key)
             setup, index = _CONTACT_CACHE[key]
             return with_contact_options(setup, creep=sol.creep, quasi_static_spin=spin_qs,
-                                        rail_velocity_in_creepage=rail_velocity,
+                                        rail_velocity_in_creepage=sol.rail_velocity_in_creepage,
                                         overlaps=sol.overlapping_points), index
         canon = [uniq[_digest(a, b)] for a, b in pairs]
         setup, index = profile_contact(canon, rl, rr, assembly, creep=sol.creep, quasi_static_spin=spin_qs,
-                                       rail_velocity_in_creepage=rail_velocity)
+                                       rail_velocity_in_creepage=sol.rail_velocity_in_creepage)
     except ValueError as exc:
         raise ProfileContactError(f"profiles: {exc}") from None
     _CONTACT_CACHE[key] = (setup, index)
@@ -324,8 +323,7 @@ def _line_cached(scenario: Scenario, train_length: float, mirror: bool, irregula
 
 def _stiffest(stab: dict) -> str:
     """What sets a stability bound, for messages."""
-    if stab.get("rail_creep_bound_s", float("inf")) * stab.get("load_factor", 2.0) ** (-1.0 / 3.0) \
-            <= stab["time_step_bound_s"] * (1 + 1e-9):
+    if stab.get("rail_creep_bound_s") == stab["linear_bound_s"]:
         return f"the rails' creep damping, λ = {stab['rail_creep_lambda_per_s']:.3g} 1/s"
     return f"stiffest mode ω = {stab['omega_max_rad_s']:.4g} rad/s"
 
