@@ -10,6 +10,7 @@ compiled loop (:func:`.engine.run`).
 from __future__ import annotations
 
 import hashlib
+import math
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import replace
@@ -39,16 +40,18 @@ from .engine import (
 )
 from .line_samples import LineSamples, from_track
 from .profile_contact import TrackAssembly, profile_contact, with_contact_options
+from .validity import track_warnings
 
 #: Version of the dynamics' results: a change that moves them (not a speed-up) raises it, and
 #: a stored speed decision made by another version is recomputed by the nightly check
 #: (``decisions.service.inputs_digest`` includes it).
-DYNAMICS_MODEL_VERSION = 4
+DYNAMICS_MODEL_VERSION = 5
 DYNAMICS_MODEL_HISTORY = {
     1: "a run starting mid-line began on full track irregularity (its fade-in sat at the line's start)",
     2: "the irregularity fades in over the 10 m ahead of each run's own start",
     3: "a generated gauge component is held within the sections' gauge tolerance (track.tolerance)",
     4: "contact points of one wheel whose Hertz ellipses overlap share their force (multi-point tables)",
+    5: "a spectrum irregularity's realisation depends on the line and the seed only, not on the train's length",
 }
 _CONTACT_CACHE: OrderedDict[str, tuple[ContactSetup, np.ndarray]] = OrderedDict()
 _PROFILE_CACHE: dict[str, Any] = {}
@@ -67,17 +70,15 @@ IMPLICIT_MAX_STEP = 3.0e-4
 #: used only when it lengthens the step by more than this factor
 IMPLICIT_MIN_GAIN = 1.4
 RAMP_LENGTH = 10.0  # [m] fade-in of the irregularity ahead of the start
+#: A spectrum irregularity is synthesised over the line plus this margin at each end [m], whatever
+#: the train: the FFT's random phases belong to the sample's length, so a margin that followed the
+#: train would give a 1-car and a 6-car run with the same seed two different tracks. 150 m holds
+#: six cars of up to 22 m pitch with the 15 m run-in; a longer train takes the next multiple.
+IRREGULARITY_MARGIN_M = 150.0
 #: Smallest step the engine chooses itself (a scenario may not ask below MIN_TIME_STEP_S): the
 #: flexible rails' velocities in the creepages bound the explicit step at ≈ 1e-6 s at 10 km/h
 #: (the creep damping f/v on the rail head's ≈ 5 kg effective mass, engine._rail_creep_bound)
 MIN_AUTO_TIME_STEP_S = 1e-7
-#: The run summary's ``track_warnings`` entry for a flexible-track run without the rails' rates in
-#: the creepages (measured on the yard example, 1 car, docs/track.md and docs/studies/zhou2023.md)
-FLEXIBLE_WITHOUT_RAIL_VELOCITY = (
-    "flexible track without the rails' velocities in the creepages: the creep forces do not damp the rail head "
-    "against the wheel; on the yard example the wheel loads chatter at 5-20 km/h (H up to 276 kN) and at 25 km/h "
-    "dP/P is 0.81 against 0.34 with them; set solver.rail_velocity_in_creepage = true (a step of about 1e-6 s "
-    "at 10 km/h, docs/track.md)")
 
 
 class ProfileContactError(ScenarioError):
@@ -256,8 +257,9 @@ def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_ki
         assert spectrum is not None  # IrregularitySpec and simulate() check it for this kind
         lo, hi = use_band(spectrum, ir.band)
         band = (ir.min_wavelength_m or lo, ir.max_wavelength_m or hi)
-        irr = synthesize_rails(spectrum, length=end - line_start + before + after, spacing=0.25, seed=seed,
-                               start_chainage=line_start - before, band_m=band)
+        margin = irregularity_margin(before)
+        irr = synthesize_rails(spectrum, length=end - line_start + 2.0 * margin, spacing=0.25, seed=seed,
+                               start_chainage=line_start - margin, band_m=band)
         if ir.scale != 1.0:
             irr = replace(irr, table=irr.table * ir.scale)
         # the generated gauge stays within the sections' maintenance tolerance (track.tolerance)
@@ -287,6 +289,12 @@ def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_ki
     samples.track = track
     samples.data.flags.writeable = False  # shared through _LINE_CACHE
     return samples, line
+
+
+def irregularity_margin(run_in_m: float) -> float:
+    """Margin [m] beyond each end of the line over which a spectrum irregularity is synthesised:
+    ``IRREGULARITY_MARGIN_M``, or its next multiple that holds the train's run-in ``run_in_m``."""
+    return IRREGULARITY_MARGIN_M * max(1, math.ceil(run_in_m / IRREGULARITY_MARGIN_M - 1e-12))
 
 
 def _file_digest(path) -> str | None:
@@ -534,8 +542,7 @@ def simulate(
                                "right": {"tread": zones[1][0], "flange": zones[1][1]}}
     res.summary["contact_jumps"] = list(getattr(contact, "jumps", ()))
     res.summary["rail_velocity_in_creepage"] = bool(scenario.solver.rail_velocity_in_creepage)
-    res.summary["track_warnings"] = [FLEXIBLE_WITHOUT_RAIL_VELOCITY] if (
-        track_model == "flexible" and not scenario.solver.rail_velocity_in_creepage) else []
+    res.summary["track_warnings"] = track_warnings(track_model, scenario.solver.rail_velocity_in_creepage)
     res.channels = _select(res.channels, scenario.channels)
     res.channels["static_axle_load"] = np.array(params.static_axle_load)
     # the flange coefficient per rail (what Nadal's limit takes); the tread's beside it

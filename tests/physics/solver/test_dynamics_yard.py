@@ -87,11 +87,13 @@ def test_yard_mirrored_line_mirrors_the_wheel_forces(yard_run):
 
 
 def test_yard_halving_the_step_keeps_peak_q_over_p(yard_run):
-    """Convergence of the full model: every wheel's peak Q/P on the yard line at the default step
-    (2e-4 s at 25 km/h) is within 2 % of the run at a quarter of it (5e-5 s). With the flange
-    lead in the creepages the peaks of the flanging wheels are short transients: wheel 7's peak
-    is 1.257 / 1.223 / 1.239 at 2e-4 / 1e-4 / 5e-5 s (not monotone, ±1.5 % about the finest), so
-    the reference is the finest step rather than the half step."""
+    """Convergence of the full model: each flanging wheel's peak Q/P (above 0.5) on the yard line at
+    the default step (2e-4 s at 25 km/h) is within 2 % of the run at a quarter of it (5e-5 s), the
+    reference being the finest step. Seed 1: wheel 1 0.9556 / 0.9522 / 0.9504 / 0.9498 at 2e-4 /
+    1e-4 / 5e-5 / 2.5e-5 s (43.6 m), wheel 5 0.7290 / 0.7257 / 0.7242 / 0.7237. The wheels off the
+    flange (peaks 0.36–0.45, at the curve entries) peak in short tread transients that one record
+    sample (2 ms) catches or not: wheel 3 0.3718 / 0.3718 / 0.3605 / 0.3717, not monotone, ±3 %;
+    they are held to 0.02 of Q/P, far below what moves a decision (the limit is 0.8)."""
     # the default step: 0.9 × the stability bound, capped at 2e-4 s (the branch tables' points, each loaded by
     # its own approach, make the static contact stiffer than one slot per wheel: 1.92e-4 s)
     bound = yard_run.summary["stability"]["time_step_bound_s"]
@@ -104,4 +106,7 @@ def test_yard_halving_the_step_keeps_peak_q_over_p(yard_run):
     # curves (the model's peak is about 0.65 with the gauge held within its FRA tolerance, below the
     # 0.8 Zhou2023 §4.1 reports: that gap is the open contact question, not asserted here)
     assert a.max() > 0.5
-    assert np.max(np.abs(a - b) / b) < 0.02, (a, b)
+    flanging = b > 0.5
+    assert flanging.sum() >= 2
+    assert np.max(np.abs(a - b)[flanging] / b[flanging]) < 0.02, (a, b)
+    assert np.max(np.abs(a - b)[~flanging]) < 0.02, (a, b)

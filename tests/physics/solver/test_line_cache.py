@@ -64,3 +64,24 @@ def test_the_irregularity_fades_in_at_the_runs_own_start(tmp_path):
     assert mid.data[i, cols] == pytest.approx(0.5 * full.data[i, cols], rel=1e-9, abs=1e-15)
     after = s >= 60.0
     assert np.array_equal(mid.data[after][:, cols], full.data[after][:, cols])
+
+
+def test_the_irregularity_is_the_tracks_not_the_trains(tmp_path):
+    """One seed is one track: a 1-car train (wheelset span 14 m) and a 6-car one (99 m) see the same
+    irregularity at every chainage of the line. The FFT synthesis draws one random phase per
+    wavenumber of its sample, so a sample whose length followed the train (as it did up to dynamics
+    model 4) gave the two trains two different tracks; the sample now spans the line plus a fixed
+    margin (``IRREGULARITY_MARGIN_M``). A train whose run-in exceeds the margin takes its next
+    multiple, and so another realisation."""
+    sc = _scenario(tmp_path, write_line_csv(line_by_name("zhou2023-yard")))
+    one, _ = sim._line_cached(sc, 14.0, False, "spectrum", "fra5", 3, None)
+    six, _ = sim._line_cached(sc, 99.0, False, "spectrum", "fra5", 3, None)
+    cols = [L.L_Y_LEFT, L.L_Z_LEFT, L.L_Y_RIGHT, L.L_Z_RIGHT]
+    on_line = (six.s >= one.s[0] - 1e-9) & (six.s <= one.s[-1] + 1e-9)
+    i0 = int(np.argmin(np.abs(one.s - six.s[on_line][0])))
+    a = one.data[i0:i0 + int(on_line.sum())][:, cols]
+    b = six.data[on_line][:, cols]
+    assert np.max(np.abs(a)) > 1e-4  # a real irregularity (FRA 5: millimetres)
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
+    assert sim.irregularity_margin(14.0 + 15.0) == sim.IRREGULARITY_MARGIN_M
+    assert sim.irregularity_margin(sim.IRREGULARITY_MARGIN_M + 1.0) == 2 * sim.IRREGULARITY_MARGIN_M

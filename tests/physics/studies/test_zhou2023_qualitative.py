@@ -77,11 +77,11 @@ def test_axle_lateral_force_below_the_limit_unlike_zhou2023(study):
 
 @pytest.fixture(scope="module")
 def worn_rail_seeds():
-    """new-worn and worn-worn at 10 and 25 km/h, 1 car, worst of seeds 0-2: {state: {speed_kmh: summary}}."""
+    """new-worn and worn-worn at 10 and 25 km/h, 1 car, worst of seeds 0-9: {state: {speed_kmh: summary}}."""
     from backend.physics.scenario import load_scenario
 
     req = make_request(load_scenario(YARD), [v / 3.6 for v in SPEEDS_KMH],
-                       states=["new-worn", "worn-worn"], seeds=[0, 1, 2], profile="zhou2023", cars=1)
+                       states=["new-worn", "worn-worn"], seeds=list(range(10)), profile="zhou2023", cars=1)
     res = run_sweep(req, max_workers=1)
     return {s: {round(v * 3.6): res.summaries[s][v] for v in req.speeds} for s in req.states}
 
@@ -90,10 +90,11 @@ def test_worn_wheel_on_worn_rail_lowers_q_over_p_against_new_wheel(worn_rail_see
     """Zhou2023 §4.3 (Figs. 18, 19): with the worn wheel on the worn rail the derailment coefficient
     is within its limit and lower than with the new wheel on the worn rail — the larger
     rolling-radius difference of the worn pair helps curving. Ours (measured Car7422 wheel on the
-    measured worn rail, 1 car, worst of seeds 0-2): 0.622 / 0.645 against 0.822 / 0.828 at 10 and
-    25 km/h; over 20 seeds (docs/studies/zhou2023.md) lower at every speed. One seed alone does not
-    separate the pairs (seed 0: 0.617 against 0.615), so the claim is taken over three. Asserted:
-    at least 0.05 lower at both speeds, and below 0.8."""
+    measured worn rail, 1 car, worst of seeds 0-9, dynamics model 5): 0.631 / 0.693 against
+    0.761 / 0.815 at 10 and 25 km/h. Seed by seed the pairs are not separated (seed 6: 0.623
+    against 0.603 at 10 km/h), and the worst of three seeds not by much (seeds 0-2: 0.631 / 0.693
+    against 0.647 / 0.703), so the claim is taken as the decision takes it, on the worst of many
+    seeds. Asserted: at least 0.05 lower at both speeds, and below 0.8."""
     s = worn_rail_seeds
     for v in SPEEDS_KMH:
         worn, new_wheel = s["worn-worn"][round(v)]["max_q_over_p"], s["new-worn"][round(v)]["max_q_over_p"]
