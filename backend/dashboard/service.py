@@ -204,7 +204,8 @@ def decision_summary(session: Session, *, sweep_id: int | None = None, demo: boo
                   "start_chainage_m": r.start_chainage_m, "end_chainage_m": r.end_chainage_m, "state": r.state,
                   "posted_speed_kmh": r.posted_speed_kmh, "safe_speed_kmh": r.safe_speed_kmh,
                   "governing_criterion": r.governing_criterion, "sweep_id": r.sweep_id, "decided_at": r.created_at,
-                  "sweep": sweeps.get(r.sweep_id)} for r in rows if r.posted_exceeds_safe]
+                  "unresolved_reason": r.unresolved_reason if r.resolved is False else None,
+                  "sweep": sweeps.get(r.sweep_id)} for r in rows if r.posted_exceeds_safe or r.resolved is False]
     except KeyError:
         raise
     except Exception:

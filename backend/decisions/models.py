@@ -87,6 +87,11 @@ class SpeedDecision(Base):
     # conformal pair outside the single-point Hertz contact, whose criteria depend on the table step;
     # None: not checked (decided before it was recorded, or the check could not run)
     contact_jumps: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    # the sweep's verdict on its own decision: False when the model could not support one (two seed
+    # sets that disagree, a track model without what the forces depend on): no safe speed then, and
+    # ``unresolved_reason`` says why; True when the sequential seed rule settled it; None: not checked
+    resolved: Mapped[bool | None] = mapped_column(Boolean, nullable=True)
+    unresolved_reason: Mapped[str | None] = mapped_column(Text, nullable=True)
     current: Mapped[bool] = mapped_column(Boolean, default=True, index=True)
     changed: Mapped[bool] = mapped_column(Boolean, default=False)
     created_at: Mapped[datetime] = mapped_column(

@@ -49,9 +49,10 @@ SWEEP_COLUMNS = ["id", "job_id", "scenario_id", "line_name", "profile", "status"
                  "created_at", "decided_at"]
 DECISION_COLUMNS = ["id", "sweep_id", "line_name", "section_position", "section_type", "start_chainage_m",
                     "end_chainage_m", "state", "safe_speed_kmh", "posted_speed_kmh", "posted_exceeds_safe",
-                    "governing_criterion", "current", "changed", "created_at", "contact_jumps"]
+                    "governing_criterion", "current", "changed", "created_at", "contact_jumps", "resolved",
+                    "unresolved_reason"]
 DECISION_FILTERS = {"current": SpeedDecision.current, "line": SpeedDecision.line_name, "state": SpeedDecision.state,
-                    "exceeded": SpeedDecision.posted_exceeds_safe}
+                    "exceeded": SpeedDecision.posted_exceeds_safe, "resolved": SpeedDecision.resolved}
 CRITERION_COLUMNS = ["state", "speed_kmh", "criterion", "value", "limit", "passed", "decisive"]
 
 
@@ -126,10 +127,16 @@ def _render_sweep(session: Session, sweep_id: int, csv_wanted: bool) -> Response
 async def list_decisions(request: Request, line: Annotated[str | None, Query(max_length=100)] = None,
                          state: Annotated[str | None, Query(max_length=40)] = None,
                          exceeded: Annotated[bool | None, Query(description="only sections where posted > safe")] = None,
+                         resolved: Annotated[bool | None, Query(
+                             description="false: only decisions the model could not support (no safe speed; "
+                                         "unresolved_reason says why)")] = None,
                          current: bool = True, limit: Limit = 200, offset: Offset = 0) -> Any:
-    """Safe speed per section and state with the posted speed; ``posted_exceeds_safe`` flags posted > safe."""
+    """Safe speed per section and state with the posted speed; ``posted_exceeds_safe`` flags posted > safe;
+    ``resolved`` is false where the model could not support a decision (then no safe speed, and
+    ``unresolved_reason`` says why), true where the sequential seed rule settled it, null unchecked."""
     q, params = list_query("decisions", lambda: select(*(getattr(SpeedDecision, c) for c in DECISION_COLUMNS)).order_by(
         SpeedDecision.line_name, SpeedDecision.section_position, SpeedDecision.state, SpeedDecision.id),
-        DECISION_FILTERS, {"current": True if current else None, "line": line, "state": state, "exceeded": exceeded})
+        DECISION_FILTERS, {"current": True if current else None, "line": line, "state": state, "exceeded": exceeded,
+                           "resolved": resolved})
     items, total = await read_session(request, page_rows, q, params, limit, offset)
     return page_or_csv(request, items, total, limit, offset, DECISION_COLUMNS)

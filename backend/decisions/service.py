@@ -209,6 +209,8 @@ def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any,
     for state, block in doc["states"].items():
         d = block["decision"]
         safe = d.get("safe_speed_kmh")
+        resolved = d.get("resolved")
+        unresolved = resolved is False
         for position, sec in sections:
             posted = float(sec.posted_speed) * 3.6 if sec.posted_speed is not None else None
             previous = session.scalar(
@@ -221,6 +223,7 @@ def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any,
             )
             jumps = None if contact_jumps is None or state not in contact_jumps else len(contact_jumps[state])
             is_change = previous is None or previous.safe_speed_kmh != safe or (
+                (previous.resolved is False) != unresolved) or (
                 jumps is not None and _validity_flipped(_last_checked_jumps(session, previous), jumps))
             if previous is not None:
                 previous.current = False
@@ -234,10 +237,13 @@ def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any,
                 state=state,
                 safe_speed_kmh=safe,
                 posted_speed_kmh=posted,
-                posted_exceeds_safe=bool(posted is not None and (safe is None or posted > safe + 1e-9)),
+                # an unresolved decision has no safe speed to exceed: ``resolved`` flags it instead
+                posted_exceeds_safe=bool(not unresolved and posted is not None and (safe is None or posted > safe + 1e-9)),
                 governing_criterion=d.get("governing_criterion"),
                 location=_clean(d.get("location") or {}),
                 contact_jumps=jumps,
+                resolved=resolved,
+                unresolved_reason=d.get("unresolved_reason") if unresolved else None,
                 current=True,
                 changed=is_change and previous is not None,
             )
@@ -359,7 +365,8 @@ def notify_decision_changes(factory: Any, celery: Any, queue: str, sweep_id: int
         payload = {"event": "decision.changed", "sweep_id": sweep_id, "line": sweep.line_name if sweep else None,
                    "decisions": [{"id": r.id, "section_position": r.section_position, "state": r.state,
                                   "safe_speed_kmh": r.safe_speed_kmh, "posted_speed_kmh": r.posted_speed_kmh,
-                                  "posted_exceeds_safe": r.posted_exceeds_safe, "contact_jumps": r.contact_jumps}
+                                  "posted_exceeds_safe": r.posted_exceeds_safe, "contact_jumps": r.contact_jumps,
+                                  "resolved": r.resolved, "unresolved_reason": r.unresolved_reason}
                                  for r in rows if r is not None]}
         fleet = (sweep.overrides or {}).get("fleet_id") if sweep else None
         ids = record_deliveries(session, [fleet] if fleet else None, "decision.changed", f"sweep:{sweep_id}", payload)

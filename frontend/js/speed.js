@@ -172,6 +172,12 @@ function drawDecision() {
   for (const [s, block] of Object.entries(state.doc.states)) {
     const d = block.decision || {};
     const safe = d.safe_speed_kmh;
+    if (d.resolved === false) {  // the model could not support a decision: no speed, the reason
+      box.append(el("p", { class: "decision unresolved", "data-state": s },
+        el("span", { class: "pill", style: `background:${stateColor(s, 0)};color:#fff` }, s), " ",
+        el("b", { class: "bad" }, "not resolved"), `: ${d.unresolved_reason || "no reason recorded"}`));
+      continue;
+    }
     const row = el("p", { class: "decision", "data-state": s },
       el("span", { class: "pill", style: `background:${stateColor(s, 0)};color:#fff` }, s), " safe speed ",
       el("b", { class: safe === null || safe === undefined ? "bad" : "ok" }, safe === null || safe === undefined ? "none of the tested speeds" : `${fmt(safe, 0)} km/h`),

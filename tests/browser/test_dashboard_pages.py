@@ -239,6 +239,29 @@ def test_speed_page_warns_of_a_state_with_contact_jumps(page, demo):
     assert "from 59.3 to 35.2 mm" in text and "0.06 → 0.86 rad" in text and "not a finding" in text
     assert page.errors == [], page.errors
 
+def test_speed_page_says_a_decision_is_not_resolved(page, demo):
+    """A state whose decision the model could not support (``resolved`` false: two seed sets that
+    disagree, a flexible track without the rails' velocities) shows "not resolved" and the reason,
+    not "safe speed none of the tested speeds". The answer is the demo sweep's with new-worn's
+    decision made unresolved; the other states keep their safe speeds."""
+    import json as _json
+
+    reason = "the sequential seed rule did not settle: seeds 0-19 give 14 km/h, seeds 20-39 give 25 km/h"
+
+    def unresolve(route):
+        body = _json.loads(route.fetch().text())
+        body["decision"]["new-worn"] = {**body["decision"]["new-worn"], "safe_speed_kmh": None, "resolved": False,
+                                        "unresolved_reason": reason}
+        route.fulfill(status=200, content_type="application/json", body=_json.dumps(body))
+
+    page.page.route(f"**/api/v1/sweeps/{demo['sweep_id']}", unresolve)
+    page.open(f"/static/speed.html?sweep={demo['sweep_id']}")
+    text = page.page.text_content("#decision p[data-state='new-worn']")
+    assert "not resolved" in text and reason in text and "none of the tested" not in text
+    assert "20 km/h" in page.page.text_content("#decision p[data-state='new-new']")
+    assert page.errors == [], page.errors
+
+
 def test_wear_page_profiles_depth_area_and_limits(page, demo, tmp_path, artifact_dir):
     load = page.open(f"/static/wear.html?forecast={demo['forecast_id']}")
     _report("wear progression", load)

@@ -678,8 +678,37 @@ def collect(
         if request.profile.decision_statistic == "percentile" or len(request.seeds) > 1:
             stats[state] = _seed_statistics(runs, state, request.speeds, request.seeds,
                                             request.profile.decision_percentile, DEFAULT_BOOTSTRAP)
-    wear = wear_effect(decisions, tables) if len(request.states) > 1 else {}
+    decisions = _unsupported(request, decisions)
+    resolved = {st: d for st, d in decisions.items() if d.resolved is not False}
+    wear = wear_effect(resolved, tables) if len(resolved) > 1 else {}
     return SweepResult(request, dict(runs), tables, summaries, decisions, wear, statistics=stats)
+
+
+def model_limitations(scenario: Any) -> list[str]:
+    """What the dynamics model of ``scenario`` leaves out that moves the decisive forces
+    (``backend.physics.solver.validity``); empty when nothing is known, or when ``scenario`` is
+    not a scenario (a test's or the dashboard's stand-in evaluator reads its own inputs)."""
+    from backend.physics.scenario import Scenario, ScenarioError, scenario_from_dict
+    from backend.physics.solver.validity import track_warnings
+
+    if isinstance(scenario, Mapping):
+        try:
+            scenario = scenario_from_dict(dict(scenario))
+        except ScenarioError:
+            return []
+    if not isinstance(scenario, Scenario):
+        return []
+    return track_warnings(scenario.track.model, scenario.solver.rail_velocity_in_creepage)
+
+
+def _unsupported(request: SweepRequest, decisions: Mapping[str, Decision]) -> dict[str, Decision]:
+    """Each state's decision, not resolved and without a safe speed when the model cannot support
+    one (:func:`model_limitations`): the tables keep their values, the decision names the reason."""
+    reasons = model_limitations(request.scenario)
+    if not reasons:
+        return dict(decisions)
+    reason = "the model cannot support a speed decision here: " + "; ".join(reasons)
+    return {st: _replace(d, safe_speed=None, resolved=False, unresolved_reason=reason) for st, d in decisions.items()}
 
 
 def _decide_state(
@@ -1052,6 +1081,7 @@ def _staged(
         if profile.decision_statistic == "percentile" or len(seeds_of[st]) > 1:
             stats[st] = _seed_statistics(runs, st, speeds_of[st], seeds_of[st], profile.decision_percentile,
                                          resamples)
+    final = _unsupported(request, final)
     resolved = {st: d for st, d in final.items() if d.resolved is not False}
     wear = wear_effect(resolved, tables) if len(resolved) > 1 else {}
     return SweepResult(request, dict(runs), tables, summaries, final, wear, statistics=stats,

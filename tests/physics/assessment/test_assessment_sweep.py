@@ -156,3 +156,34 @@ def test_worn_state_profiles_are_shipped_and_readable():
     assert (ww.wheel.parent / "README.md").read_text().count("Apache-2.0") >= 1
     with pytest.raises(SweepRequestError, match="unknown wear state"):
         wear_state("half")
+
+
+def test_a_flexible_track_without_the_rails_rates_gives_no_decision():
+    """A decision the model cannot support is reported as not resolved with the reason, never as a
+    speed: on the flexible track without the rails' velocities in the creepages the yard's wheel
+    loads chatter at 5–20 km/h (docs/track.md), so every state's decision is unresolved and names
+    the option, on the plain and the staged (sequential seed rule) path and for a scenario given
+    as a mapping (the service's form). The per-speed tables keep their values; with the option on,
+    or on the lumped track, the decisions are the constructed ones."""
+    from backend.physics.scenario import load_scenario
+
+    sc = load_scenario(os.path.join(os.path.dirname(__file__), "..", "..", "..", "examples", "zhou2023-yard.toml"))
+    flexible = sc.model_copy(update={"track": sc.track.model_copy(update={"model": "flexible"})})
+    with_rates = flexible.model_copy(update={"solver": sc.solver.model_copy(update={"rail_velocity_in_creepage": True})})
+    for scenario in (flexible, flexible.model_dump(mode="json")):
+        for staged in (False, True):
+            res = run_sweep(make_request(scenario, SPEEDS, states=STATES, seeds=1), fake_evaluator, max_workers=1,
+                            sequential=staged)
+            for st in STATES:
+                d = res.decisions[st]
+                assert d.safe_speed is None and d.resolved is False, (st, staged)
+                assert "rail_velocity_in_creepage = true" in d.unresolved_reason
+                assert d.statement().startswith("not resolved")
+            assert res.wear == {}
+            # the worst seed's time above Q/P 0.8 at 25 km/h (seed 0: 24 ms; the staged rule's seed 1: 25 ms)
+            assert res.tables["new-new"][SPEEDS[4]]["q_over_p_over_limit_s"].value == pytest.approx(
+                0.025 if staged else 0.024, abs=1e-9)
+    for scenario in (with_rates, sc):
+        res = run_sweep(make_request(scenario, SPEEDS, states=STATES, seeds=1), fake_evaluator, max_workers=1)
+        assert res.decisions["new-new"].safe_speed == pytest.approx(20 * KMH)
+        assert res.decisions["new-new"].resolved is None
