@@ -114,7 +114,8 @@ def _print_table(doc: dict[str, Any]) -> None:
                 f"{f(row['sperling_vertical'], '6.2f')}  {'yes' if row['passed'] else 'NO'}"
             )
         d = block["decision"]
-        safe = "none" if d["safe_speed_kmh"] is None else f"{d['safe_speed_kmh']:g} km/h"
+        safe = ("not resolved (see the decision)" if d.get("resolved") is False
+                else "none" if d["safe_speed_kmh"] is None else f"{d['safe_speed_kmh']:g} km/h")
         loc = d["location"]
         where = ", ".join(f"{k} {v}" for k, v in loc.items() if v is not None and k in ("car", "axle", "side"))
         if loc.get("chainage") is not None:

@@ -42,6 +42,7 @@ def test_unresolved_decision_in_table_and_json(capsys):
     code, out = _sweep(["--evaluator", DRIFT, "--percentile", "95", "--max-seeds", "2"], capsys)
     assert code == 0
     assert "decision: not resolved (95th percentile of 4 seeds): the sequential seed rule did not settle" in out.out
+    assert "safe speed not resolved (see the decision)" in out.out and "safe speed none" not in out.out
 
 
 def test_sequential_rule_on_the_worst_of_seeds(capsys):
