@@ -51,7 +51,8 @@ DYNAMICS_MODEL_HISTORY = {
     2: "the irregularity fades in over the 10 m ahead of each run's own start",
     3: "a generated gauge component is held within the sections' gauge tolerance (track.tolerance)",
     4: "contact points of one wheel whose Hertz ellipses overlap share their force (multi-point tables)",
-    5: "a spectrum irregularity's realisation depends on the line and the seed only, not on the train's length",
+    5: "a spectrum irregularity's realisation depends on the line and the seed only, not on the train's length; "
+       "its gauge is held within tolerance from the line's start on (no wheel runs on it before)",
 }
 _CONTACT_CACHE: OrderedDict[str, tuple[ContactSetup, np.ndarray]] = OrderedDict()
 _PROFILE_CACHE: dict[str, Any] = {}
@@ -262,8 +263,12 @@ def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_ki
                                start_chainage=line_start - margin, band_m=band)
         if ir.scale != 1.0:
             irr = replace(irr, table=irr.table * ir.scale)
-        # the generated gauge stays within the sections' maintenance tolerance (track.tolerance)
-        irr, k = hold_gauge(irr, *section_tolerance_bands(line, irr.chainage, tolerance))
+        # the generated gauge stays within the sections' maintenance tolerance (track.tolerance), from
+        # the line's start on: before it every run's fade-in keeps the irregularity zero, so a peak
+        # there must not scale the track the wheels run on (beyond the end the leading wheels run out)
+        lo, hi = section_tolerance_bands(line, irr.chainage, tolerance)
+        unused = irr.chainage < line_start
+        irr, k = hold_gauge(irr, np.where(unused, -np.inf, lo), np.where(unused, np.inf, hi))
         track = {"gauge_tolerance": tolerance.to_dict(), "gauge_scale": k, "band_m": list(band)}
     elif irregularity_kind == "measured":
         from backend.physics.track import parse_irregularity_csv

@@ -85,3 +85,31 @@ def test_the_irregularity_is_the_tracks_not_the_trains(tmp_path):
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
     assert sim.irregularity_margin(14.0 + 15.0) == sim.IRREGULARITY_MARGIN_M
     assert sim.irregularity_margin(sim.IRREGULARITY_MARGIN_M + 1.0) == 2 * sim.IRREGULARITY_MARGIN_M
+
+
+def test_a_gauge_peak_before_the_line_does_not_scale_the_track():
+    """The generated gauge is held within its tolerance by one factor over the sample (track.tolerance);
+    before the line's start no wheel runs on the irregularity (every run fades it in from its own
+    start), so a peak there must not scale the track. FRA 5 seed 1 on the yard: the sample's worst
+    gauge lies in the 150 m before the line (the whole-sample factor is 0.887); the run's factor is 1,
+    and the sample from the line's start on is the unscaled synthesis."""
+    from backend.physics.track import synthesize_rails
+    from backend.physics.track.spectra import use_band
+    from backend.physics.track.tolerance import default_gauge_tolerance, hold_gauge, section_tolerance_bands
+
+    sc = load_scenario(EXAMPLE)
+    line = sim.scenario_line(sc)
+    a, b = line.sections[0].start_chainage, line.sections[-1].end_chainage
+    m = sim.IRREGULARITY_MARGIN_M
+    raw = synthesize_rails("fra5", length=b - a + 2 * m, spacing=0.25, seed=1, start_chainage=a - m,
+                           band_m=use_band("fra5", sc.irregularity.band))
+    _, whole = hold_gauge(raw, *section_tolerance_bands(line, raw.chainage, default_gauge_tolerance("fra5")))
+    assert whole < 0.95
+    samples, _ = sim._line_cached(sc, 14.0, False, "spectrum", "fra5", 1, None)
+    assert samples.track["gauge_scale"] == 1.0
+    s = np.arange(a + 20.0, b, 0.5)  # beyond the 10 m fade-in
+    on = samples.data[np.searchsorted(samples.s, s - 1e-9)]
+    c = raw.chainage
+    t = raw.table  # vertical_left, vertical_right, lateral_left, lateral_right
+    np.testing.assert_allclose(on[:, L.L_Y_LEFT], np.interp(s, c, t[2]), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(on[:, L.L_Y_RIGHT], np.interp(s, c, t[3]), rtol=0, atol=1e-12)

@@ -80,8 +80,8 @@ def test_the_conformal_pair_keeps_its_yaw_in_the_yard_curve():
     the yard S-curve to 45 m, the example's contact tables ("auto": this pair's one-slot
     table jumps, so it gets branch tables): with the spin balanced on the saturated forces the
     wheelsets yaw no more than 15 % beyond the S1002/60E1 car's on the same track, and below 35 mrad;
-    no wheel load exceeds 2.5 P0. Measured on seeds 1 / 2 / 3: 31.6 / 29.0 / 27.7 mrad against
-    29.2 / 27.4 / 25.6 mrad (+6 to +8 %). On the linear balance they ran away to the tables' 40 mrad
+    no wheel load exceeds 2.5 P0. Measured on seeds 1 / 2 / 3: 31.9 / 28.9 / 27.7 mrad against
+    29.4 / 27.3 / 25.6 mrad (+5 to +9 %). On the linear balance they ran away to the tables' 40 mrad
     at 23.8–30.7 m (and to 60 mrad on a ±60 mrad table), the treads braking at 13–20 kN per
     flanging wheelset."""
     sc = load_scenario(SCENARIO)
