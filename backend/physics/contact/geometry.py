@@ -257,15 +257,21 @@ def _place_wheel_local(w_lat, w_h, fb_half, r0, y_local, zc_up, phi_local, psi_l
     x = −(fb/2 + s) sin ψ + r sin θ cos ψ (lowest-point method for a yawed surface of
     revolution on a prismatic rail).
     """
-    c = math.cos(phi_local)
-    s = math.sin(phi_local)
-    cp = math.cos(psi_local)
-    sp = math.sin(psi_local)
-    tp = math.tan(psi_local)
+    _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, math.cos(phi_local), math.sin(phi_local),
+                        math.cos(psi_local), math.sin(psi_local), math.tan(psi_local), psi_local != 0.0,
+                        out_y, out_z, out_x, i_start, i_end, 1)
+
+
+@njit(cache=True)
+def _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c, s, cp, sp, tp, yawed, out_y, out_z, out_x,
+                        i_start, i_end, step):
+    """:func:`_place_wheel_local` for the points i_start, i_start + step, … below i_end, with the
+    roll's (c, s) and the yaw's (cp, sp, tp) cosine, sine and tangent given: the search places
+    only the points it rasterises, in several calls per wheel, and takes the trig once."""
     n = w_lat.size
-    for i in range(i_start, i_end):
+    for i in range(i_start, i_end, step):
         r = r0 + w_h[i]
-        if psi_local != 0.0:
+        if yawed:
             i0 = i - 1 if i > 0 else 0
             i1 = i + 1 if i < n - 1 else n - 1
             dr = (w_h[i1] - w_h[i0]) / (w_lat[i1] - w_lat[i0])
@@ -441,7 +447,19 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
         i_lo = 0
     if i_hi > w_lat.size - 1:
         i_hi = w_lat.size - 1
-    _place_wheel_local(w_lat, w_h, fb_half, r0, y_local, zc_up, phi_local, psi_local, wy, wz, wx, i_lo, i_hi + 1)
+    # the wheel points are placed as they are rasterised: the coarse scan's every stride-th point
+    # here, each candidate's fine range before its rescan (a few per cent of i_lo..i_hi)
+    c_phi = math.cos(phi_local)
+    s_phi = math.sin(phi_local)
+    c_psi = math.cos(psi_local)
+    s_psi = math.sin(psi_local)
+    t_psi = math.tan(psi_local)
+    yawed = psi_local != 0.0
+    _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c_phi, s_phi, c_psi, s_psi, t_psi, yawed,
+                        wy, wz, wx, i_lo, i_hi + 1, stride)
+    _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c_phi, s_phi, c_psi, s_psi, t_psi, yawed,
+                        wy, wz, wx, i_hi, i_hi + 1, 1)
+    all_placed = False
     for j in range(kmax * NFIELD):
         out[j] = 0.0
     big = 1e300
@@ -522,6 +540,9 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
         nloc = 0
         yloc = y0
         kl = -1
+        if not all_placed:
+            _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c_phi, s_phi, c_psi, s_psi, t_psi, yawed,
+                                wy, wz, wx, cand_wlo[c], cand_whi[c] + 1, 1)
         for _widen in range(ngrid):
             nloc = k1 - k0 + 1
             yloc = y0 + k0 * dyg
@@ -538,6 +559,10 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
             cand_rhi[c] = nr - 1
             cand_wlo[c] = i_lo
             cand_whi[c] = i_hi
+            if not all_placed:
+                _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c_phi, s_phi, c_psi, s_psi, t_psi,
+                                    yawed, wy, wz, wx, i_lo, i_hi + 1, 1)
+                all_placed = True
         if kl < 1 or kl > nloc - 2 or gap[kl - 1] >= big or gap[kl + 1] >= big:
             continue
         gm = gap[kl - 1]
