@@ -233,10 +233,17 @@ def parse_inclination(value) -> float:
 @njit(cache=True)
 def _place_rail_local(r_lat, r_h, cos_t, sin_t, half_gauge_plus_ug, dy_local, dz_up, rho_local, out_y, out_z):
     """Rail points in the local track frame (right side): inclination, placement, rail motion."""
+    _place_rail_points(r_lat, r_h, cos_t, sin_t, half_gauge_plus_ug, dy_local, dz_up, math.cos(rho_local),
+                       math.sin(rho_local), out_y, out_z, 0, r_lat.size, 1)
+
+
+@njit(cache=True)
+def _place_rail_points(r_lat, r_h, cos_t, sin_t, half_gauge_plus_ug, dy_local, dz_up, cr, sr, out_y, out_z,
+                       i_start, i_end, step):
+    """:func:`_place_rail_local` for the points i_start, i_start + step, … below i_end, with the
+    rail roll's cosine and sine given (the search places only the points it rasterises)."""
     yc = half_gauge_plus_ug
-    cr = math.cos(rho_local)
-    sr = math.sin(rho_local)
-    for i in range(r_lat.size):
+    for i in range(i_start, i_end, step):
         u = r_lat[i] * cos_t + r_h[i] * sin_t
         h = -r_lat[i] * sin_t + r_h[i] * cos_t
         yy = yc - u
@@ -292,43 +299,45 @@ def _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c, s, cp, sp, t
         out_z[i] = zc_up + r0 - yw * s + zw * c
 
 
+@njit(cache=True)
+def _place_points(w_lat, w_h, r_lat, r_h, wpose, rpose, wy, wz, wx, ry, rz, w_start, w_end, r_start, r_end, step):
+    """Wheel points w_start, w_start + step, … below w_end and rail points r_start, … below r_end
+    placed for the search; wpose = (fb_half, r0, y_local, zc_up, cos φ, sin φ, cos ψ, sin ψ, tan ψ,
+    yawed), rpose = (cos θ, sin θ, half gauge + u_g, rail dy, rail dz up, cos ρ, sin ρ)."""
+    fb_half, r0, y_local, zc_up, c, s, cp, sp, tp, yawed = wpose
+    cos_t, sin_t, hgu, dy_local, dz_up, cr, sr = rpose
+    _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c, s, cp, sp, tp, yawed, wy, wz, wx,
+                        w_start, w_end, step)
+    _place_rail_points(r_lat, r_h, cos_t, sin_t, hgu, dy_local, dz_up, cr, sr, ry, rz, r_start, r_end, step)
+
+
 # One explicit signature: the callers pass literal flags and bounds (0, 1), for which numba would
 # otherwise compile a specialisation per combination of literals (four, ~0.5 s of compile each).
 @njit("void(float64[::1], float64[::1], int64, int64, float64, float64, int64, int64, float64[::1], int64[::1], "
-      "float64[::1], int64)", cache=True)
-def _rasterize(py, pz, i_start, i_end, y0, dy, ngrid, upper, env, seg, frac, stride):
+      "int64)", cache=True)
+def _rasterize(py, pz, i_start, i_end, y0, dy, ngrid, upper, env, seg, stride):
     """Lower (upper=0) or upper (upper=1) envelope on a uniform grid of the polyline through
     points i_start, i_start+stride, …, i_end (segments of ``stride`` points)."""
     for k in range(ngrid):
         env[k] = -1e300 if upper == 1 else 1e300
         seg[k] = -1
-        frac[k] = 0.0
     inv = 1.0 / dy
     gmax = float(ngrid - 1)
+    # Per segment: its grid nodes klo..khi (none when it lies off the grid, where the clamps give
+    # khi < klo). Clamping with min/max instead of branching on each case keeps the loop free of
+    # mispredicted branches (most coarse segments cover zero or one node); lo <= gmax + 1 and
+    # hi >= -1 keep far-off points from overflowing the integer conversion.
     i = i_start
+    ya = (py[i] - y0) * inv
     while i < i_end:
         j = i + stride
         if j > i_end:
             j = i_end
-        ya = (py[i] - y0) * inv
         yb = (py[j] - y0) * inv
-        if ya <= yb:
-            lo = ya
-            hi = yb
-        else:
-            lo = yb
-            hi = ya
-        if hi < 0.0 or lo > gmax:
-            i = j
-            continue
-        if lo < 0.0:
-            lo = 0.0
-        if hi > gmax:
-            hi = gmax
-        klo = int(lo)
-        if klo < lo:
-            klo += 1
-        khi = int(hi)
+        lo = min(max(min(ya, yb), 0.0), gmax + 1.0)
+        hi = max(min(max(ya, yb), gmax), -1.0)
+        klo = int(math.ceil(lo))
+        khi = int(math.floor(hi))
         if khi >= klo:
             span = yb - ya
             inv_span = 0.0 if span == 0.0 else 1.0 / span
@@ -341,7 +350,6 @@ def _rasterize(py, pz, i_start, i_end, y0, dy, ngrid, upper, env, seg, frac, str
                     if zk > env[k]:
                         env[k] = zk
                         seg[k] = i
-                        frac[k] = t
             else:
                 for k in range(klo, khi + 1):
                     t = (k - ya) * inv_span
@@ -349,7 +357,7 @@ def _rasterize(py, pz, i_start, i_end, y0, dy, ngrid, upper, env, seg, frac, str
                     if zk < env[k]:
                         env[k] = zk
                         seg[k] = i
-                        frac[k] = t
+        ya = yb
         i = j
 
 
@@ -409,7 +417,7 @@ def _gap_on_grid(env_w, env_r, seg_w, seg_r, n, gap, big):
 @njit(cache=True)
 def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_up, rho_local,
                    w_lat, w_h, w_kap, r_lat, r_h, r_ang, r_kap, geo, kmax, window, prominence, out,
-                   wy, wz, wx, ry, rz, env_w, env_r, seg_w, seg_r, frac_w, frac_r, gap, gapc, cand):
+                   wy, wz, wx, ry, rz, env_w, env_r, seg_w, seg_r, gap, gapc, cand, iwork):
     """Contact points of one wheel on its rail in the local frame.
 
     geo = [r0, fb_half, half_gauge_plus_ug, cos_t, sin_t, theta, y0_grid, dy_grid, ngrid,
@@ -418,7 +426,9 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
     ``coarse_ratio`` times coarser) finds the candidate minima; each candidate is
     rescanned at full resolution over ±2 coarse cells and refined by a parabola.
     Writes up to ``kmax`` points into out[k*NFIELD + f] (sorted by rail lateral,
-    field side first); returns (number of points, min gap, edge flag).
+    field side first); returns (number of points, min gap, edge flag). The work arrays: wy … rz
+    the placed wheel and rail points, env_* / seg_* / gap one grid's envelopes, segments and gap,
+    gapc the coarse gap, cand 64 points' fields, iwork 7 × 64 integers (candidate bookkeeping).
     """
     r0 = geo[0]
     fb_half = geo[1]
@@ -436,7 +446,6 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
     if ratio < 1:
         ratio = 1
     nr = r_lat.size
-    _place_rail_local(r_lat, r_h, cos_t, sin_t, hgu, rail_dy_local, rail_dz_up, rho_local, ry, rz)
     # wheel points that can lie over the grid (roll moves them laterally by ~ (r0 + h) |phi|)
     margin = 2e-3 + 1.2 * (r0 + 0.05) * abs(phi_local)
     s_lo = (y0 - margin - y_local) - fb_half
@@ -447,18 +456,15 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
         i_lo = 0
     if i_hi > w_lat.size - 1:
         i_hi = w_lat.size - 1
-    # the wheel points are placed as they are rasterised: the coarse scan's every stride-th point
-    # here, each candidate's fine range before its rescan (a few per cent of i_lo..i_hi)
-    c_phi = math.cos(phi_local)
-    s_phi = math.sin(phi_local)
-    c_psi = math.cos(psi_local)
-    s_psi = math.sin(psi_local)
-    t_psi = math.tan(psi_local)
-    yawed = psi_local != 0.0
-    _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c_phi, s_phi, c_psi, s_psi, t_psi, yawed,
-                        wy, wz, wx, i_lo, i_hi + 1, stride)
-    _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c_phi, s_phi, c_psi, s_psi, t_psi, yawed,
-                        wy, wz, wx, i_hi, i_hi + 1, 1)
+    # Points are placed only where they are rasterised: here the coarse scan's (every stride-th
+    # and the last), before each rescan the candidate's segment ranges, all of them once a rescan
+    # widens to the whole profiles. A point's placement does not depend on the others, so this
+    # gives the same numbers as placing every point first.
+    wpose = (fb_half, r0, y_local, zc_up, math.cos(phi_local), math.sin(phi_local), math.cos(psi_local),
+             math.sin(psi_local), math.tan(psi_local), psi_local != 0.0)
+    rpose = (cos_t, sin_t, hgu, rail_dy_local, rail_dz_up, math.cos(rho_local), math.sin(rho_local))
+    _place_points(w_lat, w_h, r_lat, r_h, wpose, rpose, wy, wz, wx, ry, rz, i_lo, i_hi + 1, 0, nr, stride)
+    _place_points(w_lat, w_h, r_lat, r_h, wpose, rpose, wy, wz, wx, ry, rz, i_hi, i_hi + 1, nr - 1, nr, 1)
     all_placed = False
     for j in range(kmax * NFIELD):
         out[j] = 0.0
@@ -466,8 +472,8 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
     # ---- coarse scan
     dyc = ratio * dyg
     ngc = (ngrid - 1) // ratio + 1
-    _rasterize(ry, rz, 0, nr - 1, y0, dyc, ngc, 1, env_r, seg_r, frac_r, stride)
-    _rasterize(wy, wz, i_lo, i_hi, y0, dyc, ngc, 0, env_w, seg_w, frac_w, stride)
+    _rasterize(ry, rz, 0, nr - 1, y0, dyc, ngc, 1, env_r, seg_r, stride)
+    _rasterize(wy, wz, i_lo, i_hi, y0, dyc, ngc, 0, env_w, seg_w, stride)
     gminc, kminc = _gap_on_grid(env_w, env_r, seg_w, seg_r, ngc, gapc, big)
     if kminc < 0:
         return 0, big, 1
@@ -476,11 +482,11 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
         edge = 1
     # coarse segment index ranges per coarse cell (to limit the fine rescans)
     slack = 2e-5  # coarse chord error allowance [m]
-    cand_k = np.empty(64, dtype=np.int64)
-    cand_rlo = np.empty(64, dtype=np.int64)
-    cand_rhi = np.empty(64, dtype=np.int64)
-    cand_wlo = np.empty(64, dtype=np.int64)
-    cand_whi = np.empty(64, dtype=np.int64)
+    cand_k = iwork[0:64]
+    cand_rlo = iwork[64:128]
+    cand_rhi = iwork[128:192]
+    cand_wlo = iwork[192:256]
+    cand_whi = iwork[256:320]
     ncand = 0
     run_max = -big
     for k in range(1, ngc - 1):
@@ -541,13 +547,13 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
         yloc = y0
         kl = -1
         if not all_placed:
-            _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c_phi, s_phi, c_psi, s_psi, t_psi, yawed,
-                                wy, wz, wx, cand_wlo[c], cand_whi[c] + 1, 1)
+            _place_points(w_lat, w_h, r_lat, r_h, wpose, rpose, wy, wz, wx, ry, rz, cand_wlo[c], cand_whi[c] + 1,
+                          cand_rlo[c], cand_rhi[c] + 1, 1)
         for _widen in range(ngrid):
             nloc = k1 - k0 + 1
             yloc = y0 + k0 * dyg
-            _rasterize(ry, rz, cand_rlo[c], cand_rhi[c], yloc, dyg, nloc, 1, env_r, seg_r, frac_r, 1)
-            _rasterize(wy, wz, cand_wlo[c], cand_whi[c], yloc, dyg, nloc, 0, env_w, seg_w, frac_w, 1)
+            _rasterize(ry, rz, cand_rlo[c], cand_rhi[c], yloc, dyg, nloc, 1, env_r, seg_r, 1)
+            _rasterize(wy, wz, cand_wlo[c], cand_whi[c], yloc, dyg, nloc, 0, env_w, seg_w, 1)
             gl, kl = _gap_on_grid(env_w, env_r, seg_w, seg_r, nloc, gap, big)
             if kl == 0 and k0 > 0:
                 k0 = max(0, k0 - 2 * ratio)
@@ -560,8 +566,7 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
             cand_wlo[c] = i_lo
             cand_whi[c] = i_hi
             if not all_placed:
-                _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c_phi, s_phi, c_psi, s_psi, t_psi,
-                                    yawed, wy, wz, wx, i_lo, i_hi + 1, 1)
+                _place_points(w_lat, w_h, r_lat, r_h, wpose, rpose, wy, wz, wx, ry, rz, i_lo, i_hi + 1, 0, nr, 1)
                 all_placed = True
         if kl < 1 or kl > nloc - 2 or gap[kl - 1] >= big or gap[kl + 1] >= big:
             continue
@@ -629,20 +634,23 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
         if cand[q * NFIELD + F_GAP] < gmin:
             gmin = cand[q * NFIELD + F_GAP]
     # keep the kmax lowest within the window, ordered by Y descending (rail lateral ascending)
-    used = np.zeros(nfound, dtype=np.bool_)
-    sel = np.empty(kmax, dtype=np.int64)
+    # (at most nfound <= 64 are selected)
+    sel = iwork[320:384]
+    used = iwork[384:448]
+    for q in range(nfound):
+        used[q] = 0
     nsel = 0
     for _ in range(kmax):
         best = -1
         bg = big
         for q in range(nfound):
             gq = cand[q * NFIELD + F_GAP]
-            if not used[q] and gq < bg and gq <= gmin + window:
+            if used[q] == 0 and gq < bg and gq <= gmin + window:
                 bg = gq
                 best = q
         if best < 0:
             break
-        used[best] = True
+        used[best] = 1
         sel[nsel] = best
         nsel += 1
     for a in range(nsel):
@@ -659,19 +667,25 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
 
 @njit(cache=True)
 def _alloc_work(nw, nr, ngrid):
-    return (np.empty(nw), np.empty(nw), np.empty(nw), np.empty(nr), np.empty(nr), np.empty(ngrid), np.empty(ngrid),
-            np.empty(ngrid, dtype=np.int64), np.empty(ngrid, dtype=np.int64), np.empty(ngrid), np.empty(ngrid),
-            np.empty(ngrid), np.empty(ngrid), np.empty(64 * NFIELD))
+    """Work arrays of :func:`_side_contacts` for nw wheel and nr rail points and ngrid grid cells:
+    views of one float and one integer buffer (two allocations per search instead of fourteen)."""
+    f = np.empty(3 * nw + 2 * nr + 4 * ngrid + 64 * NFIELD)
+    n = np.empty(2 * ngrid + 7 * 64, dtype=np.int64)
+    a = 3 * nw + 2 * nr
+    b = a + 4 * ngrid
+    return (f[0:nw], f[nw:2 * nw], f[2 * nw:3 * nw], f[3 * nw:3 * nw + nr], f[3 * nw + nr:a], f[a:a + ngrid],
+            f[a + ngrid:a + 2 * ngrid], n[0:ngrid], n[ngrid:2 * ngrid], f[a + 2 * ngrid:a + 3 * ngrid],
+            f[a + 3 * ngrid:b], f[b:b + 64 * NFIELD], n[2 * ngrid:2 * ngrid + 7 * 64])
 
 
 # inlined into its compiled callers: no library of its own to build (and optimise once more)
 @njit(cache=True, inline="always")
 def _side_eval(y_local, zc_up, phi_local, psi_local, rdy, rdz, rho, w_lat, w_h, w_kap, r_lat, r_h, r_ang, r_kap,
                geo, kmax, window, prominence, out, work):
-    wy, wz, wx, ry, rz, env_w, env_r, seg_w, seg_r, frac_w, frac_r, gap, gapc, cand = work
+    wy, wz, wx, ry, rz, env_w, env_r, seg_w, seg_r, gap, gapc, cand, iwork = work
     return _side_contacts(y_local, zc_up, phi_local, psi_local, rdy, rdz, rho, w_lat, w_h, w_kap, r_lat, r_h, r_ang,
                           r_kap, geo, kmax, window, prominence, out, wy, wz, wx, ry, rz, env_w, env_r, seg_w, seg_r,
-                          frac_w, frac_r, gap, gapc, cand)
+                          gap, gapc, cand, iwork)
 
 
 @njit(cache=True)
@@ -847,12 +861,11 @@ def _gap_at_kernel(ys, psis, yr, w_lat, w_h, r_lat, r_h, geo, out):
     env_r = np.empty(1)
     seg_w = np.empty(1, dtype=np.int64)
     seg_r = np.empty(1, dtype=np.int64)
-    frac = np.empty(1)
     _place_rail_local(r_lat, r_h, geo[3], geo[4], geo[2], 0.0, 0.0, 0.0, ry, rz)
     for q in range(ys.size):
         _place_wheel_local(w_lat, w_h, geo[1], geo[0], ys[q], geo[9], 0.0, psis[q], wy, wz, wx, 0, nw)
-        _rasterize(ry, rz, 0, nr - 1, yr[q], 1e-4, 1, 1, env_r, seg_r, frac, 1)
-        _rasterize(wy, wz, 0, nw - 1, yr[q], 1e-4, 1, 0, env_w, seg_w, frac, 1)
+        _rasterize(ry, rz, 0, nr - 1, yr[q], 1e-4, 1, 1, env_r, seg_r, 1)
+        _rasterize(wy, wz, 0, nw - 1, yr[q], 1e-4, 1, 0, env_w, seg_w, 1)
         out[q] = env_w[0] - env_r[0] if seg_r[0] >= 0 and seg_w[0] >= 0 else 1e300
 
 
