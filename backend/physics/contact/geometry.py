@@ -324,9 +324,9 @@ def _rasterize(py, pz, i_start, i_end, y0, dy, ngrid, upper, env, seg, stride):
     inv = 1.0 / dy
     gmax = float(ngrid - 1)
     # Per segment: its grid nodes klo..khi (none when it lies off the grid, where the clamps give
-    # khi < klo). Clamping with min/max instead of branching on each case keeps the loop free of
-    # mispredicted branches (most coarse segments cover zero or one node); lo <= gmax + 1 and
-    # hi >= -1 keep far-off points from overflowing the integer conversion.
+    # khi < klo). The clamps are min/max, not branches: most coarse segments cover zero or one
+    # node, and branches on those cases would be mispredicted; lo <= gmax + 1 and hi >= -1 keep
+    # far-off points from overflowing the integer conversion.
     i = i_start
     ya = (py[i] - y0) * inv
     while i < i_end:
@@ -668,7 +668,8 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
 @njit(cache=True)
 def _alloc_work(nw, nr, ngrid):
     """Work arrays of :func:`_side_contacts` for nw wheel and nr rail points and ngrid grid cells:
-    views of one float and one integer buffer (two allocations per search instead of fourteen)."""
+    views of one float and one integer buffer, two allocations per search (an allocation costs
+    about 30 ns, a fifth of placing every rail point)."""
     f = np.empty(3 * nw + 2 * nr + 4 * ngrid + 64 * NFIELD)
     n = np.empty(2 * ngrid + 7 * 64, dtype=np.int64)
     a = 3 * nw + 2 * nr
