@@ -233,17 +233,10 @@ def parse_inclination(value) -> float:
 @njit(cache=True)
 def _place_rail_local(r_lat, r_h, cos_t, sin_t, half_gauge_plus_ug, dy_local, dz_up, rho_local, out_y, out_z):
     """Rail points in the local track frame (right side): inclination, placement, rail motion."""
-    _place_rail_points(r_lat, r_h, cos_t, sin_t, half_gauge_plus_ug, dy_local, dz_up, math.cos(rho_local),
-                       math.sin(rho_local), out_y, out_z, 0, r_lat.size, 1)
-
-
-@njit(cache=True)
-def _place_rail_points(r_lat, r_h, cos_t, sin_t, half_gauge_plus_ug, dy_local, dz_up, cr, sr, out_y, out_z,
-                       i_start, i_end, step):
-    """:func:`_place_rail_local` for the points i_start, i_start + step, … below i_end, with the
-    rail roll's cosine and sine given (the search places only the points it rasterises)."""
     yc = half_gauge_plus_ug
-    for i in range(i_start, i_end, step):
+    cr = math.cos(rho_local)
+    sr = math.sin(rho_local)
+    for i in range(r_lat.size):
         u = r_lat[i] * cos_t + r_h[i] * sin_t
         h = -r_lat[i] * sin_t + r_h[i] * cos_t
         yy = yc - u
@@ -300,15 +293,12 @@ def _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c, s, cp, sp, t
 
 
 @njit(cache=True)
-def _place_points(w_lat, w_h, r_lat, r_h, wpose, rpose, wy, wz, wx, ry, rz, w_start, w_end, r_start, r_end, step):
-    """Wheel points w_start, w_start + step, … below w_end and rail points r_start, … below r_end
-    placed for the search; wpose = (fb_half, r0, y_local, zc_up, cos φ, sin φ, cos ψ, sin ψ, tan ψ,
-    yawed), rpose = (cos θ, sin θ, half gauge + u_g, rail dy, rail dz up, cos ρ, sin ρ)."""
+def _place_wheel_pose(w_lat, w_h, wpose, wy, wz, wx, i_start, i_end, step):
+    """:func:`_place_wheel_points` with the pose as one tuple wpose = (fb_half, r0, y_local, zc_up,
+    cos φ, sin φ, cos ψ, sin ψ, tan ψ, yawed)."""
     fb_half, r0, y_local, zc_up, c, s, cp, sp, tp, yawed = wpose
-    cos_t, sin_t, hgu, dy_local, dz_up, cr, sr = rpose
     _place_wheel_points(w_lat, w_h, fb_half, r0, y_local, zc_up, c, s, cp, sp, tp, yawed, wy, wz, wx,
-                        w_start, w_end, step)
-    _place_rail_points(r_lat, r_h, cos_t, sin_t, hgu, dy_local, dz_up, cr, sr, ry, rz, r_start, r_end, step)
+                        i_start, i_end, step)
 
 
 # One explicit signature: the callers pass literal flags and bounds (0, 1), for which numba would
@@ -446,6 +436,7 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
     if ratio < 1:
         ratio = 1
     nr = r_lat.size
+    _place_rail_local(r_lat, r_h, cos_t, sin_t, hgu, rail_dy_local, rail_dz_up, rho_local, ry, rz)
     # wheel points that can lie over the grid (roll moves them laterally by ~ (r0 + h) |phi|)
     margin = 2e-3 + 1.2 * (r0 + 0.05) * abs(phi_local)
     s_lo = (y0 - margin - y_local) - fb_half
@@ -456,15 +447,16 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
         i_lo = 0
     if i_hi > w_lat.size - 1:
         i_hi = w_lat.size - 1
-    # Points are placed only where they are rasterised: here the coarse scan's (every stride-th
-    # and the last), before each rescan the candidate's segment ranges, all of them once a rescan
-    # widens to the whole profiles. A point's placement does not depend on the others, so this
-    # gives the same numbers as placing every point first.
+    # Wheel points are placed only where they are rasterised (their yawed placement, a division
+    # and a square root each, is most of the cost of placing them all): here the coarse scan's
+    # (every stride-th and the last), before each rescan the candidate's segment range, all of
+    # them once a rescan widens to the whole profile. A point's placement does not depend on the
+    # others, so this gives the same numbers as placing every point first. The rail's points are
+    # all placed above: its loop vectorises, which costs less than placing every stride-th.
     wpose = (fb_half, r0, y_local, zc_up, math.cos(phi_local), math.sin(phi_local), math.cos(psi_local),
              math.sin(psi_local), math.tan(psi_local), psi_local != 0.0)
-    rpose = (cos_t, sin_t, hgu, rail_dy_local, rail_dz_up, math.cos(rho_local), math.sin(rho_local))
-    _place_points(w_lat, w_h, r_lat, r_h, wpose, rpose, wy, wz, wx, ry, rz, i_lo, i_hi + 1, 0, nr, stride)
-    _place_points(w_lat, w_h, r_lat, r_h, wpose, rpose, wy, wz, wx, ry, rz, i_hi, i_hi + 1, nr - 1, nr, 1)
+    _place_wheel_pose(w_lat, w_h, wpose, wy, wz, wx, i_lo, i_hi + 1, stride)
+    _place_wheel_pose(w_lat, w_h, wpose, wy, wz, wx, i_hi, i_hi + 1, 1)
     all_placed = False
     for j in range(kmax * NFIELD):
         out[j] = 0.0
@@ -547,8 +539,7 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
         yloc = y0
         kl = -1
         if not all_placed:
-            _place_points(w_lat, w_h, r_lat, r_h, wpose, rpose, wy, wz, wx, ry, rz, cand_wlo[c], cand_whi[c] + 1,
-                          cand_rlo[c], cand_rhi[c] + 1, 1)
+            _place_wheel_pose(w_lat, w_h, wpose, wy, wz, wx, cand_wlo[c], cand_whi[c] + 1, 1)
         for _widen in range(ngrid):
             nloc = k1 - k0 + 1
             yloc = y0 + k0 * dyg
@@ -566,7 +557,7 @@ def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_
             cand_wlo[c] = i_lo
             cand_whi[c] = i_hi
             if not all_placed:
-                _place_points(w_lat, w_h, r_lat, r_h, wpose, rpose, wy, wz, wx, ry, rz, i_lo, i_hi + 1, 0, nr, 1)
+                _place_wheel_pose(w_lat, w_h, wpose, wy, wz, wx, i_lo, i_hi + 1, 1)
                 all_placed = True
         if kl < 1 or kl > nloc - 2 or gap[kl - 1] >= big or gap[kl + 1] >= big:
             continue
