@@ -3,7 +3,7 @@ rigid solve call with reused work arrays) against its reference: the same search
 issue 20's work savings (tests/physics/contact/search_reference.py, commit 9ce131b), which places every
 wheel point over the grid and every rail point before scanning.
 
-The savings place only the points a scan rasterises, rasterise without branching on each segment's
+The savings place only the wheel points a scan rasterises, rasterise without branching on each segment's
 case and keep the candidate bookkeeping in the work arrays. Each point is still placed by the same
 arithmetic and each grid node compares the same values in the same order, so every field must agree
 to the last bit: the tolerance is zero. A point read before it was placed (stale from an earlier call,
