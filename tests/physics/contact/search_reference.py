@@ -1,10 +1,11 @@
 """The online contact search as it stood before issue 20's work savings (commit 9ce131b), kept as the
 reference the compiled search is tested against (test_search_reference.py).
 
-Verbatim: the placement of every wheel point over the grid and every rail point before the scans,
-the branching rasteriser and the per-call candidate arrays; the unchanged helpers (``_gap_on_grid``,
-``_locate``, ``_interp_seg``) and the field layout come from the module under test. Not used by
-the application.
+Verbatim but for the decorators: the placement of every wheel point over the grid and every rail
+point before the scans, the branching rasteriser and the per-call candidate arrays. The unchanged
+helpers (``_gap_on_grid``, ``_locate``, ``_interp_seg``) and the field layout come from the module
+under test. Not used by the application. Compiled without numba's cache: the cache records the
+module's import name, which for a test module depends on how pytest is started.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from backend.physics.contact.geometry import (
 )
 
 
-@njit(cache=True)
+@njit
 def _place_rail_local(r_lat, r_h, cos_t, sin_t, half_gauge_plus_ug, dy_local, dz_up, rho_local, out_y, out_z):
     """Rail points in the local track frame (right side): inclination, placement, rail motion."""
     yc = half_gauge_plus_ug
@@ -52,7 +53,7 @@ def _place_rail_local(r_lat, r_h, cos_t, sin_t, half_gauge_plus_ug, dy_local, dz
         out_z[i] = -dyy * sr + h * cr + dz_up
 
 
-@njit(cache=True)
+@njit
 def _place_wheel_local(w_lat, w_h, fb_half, r0, y_local, zc_up, phi_local, psi_local, out_y, out_z, out_x,
                        i_start, i_end):
     """Wheel points i_start..i_end-1 in the local track frame: axle at (y, zc_up + r0), roll lowers +Y.
@@ -95,7 +96,7 @@ def _place_wheel_local(w_lat, w_h, fb_half, r0, y_local, zc_up, phi_local, psi_l
 # One explicit signature: the callers pass literal flags and bounds (0, 1), for which numba would
 # otherwise compile a specialisation per combination of literals (four, ~0.5 s of compile each).
 @njit("void(float64[::1], float64[::1], int64, int64, float64, float64, int64, int64, float64[::1], int64[::1], "
-      "float64[::1], int64)", cache=True)
+      "float64[::1], int64)")
 def _rasterize(py, pz, i_start, i_end, y0, dy, ngrid, upper, env, seg, frac, stride):
     """Lower (upper=0) or upper (upper=1) envelope on a uniform grid of the polyline through
     points i_start, i_start+stride, …, i_end (segments of ``stride`` points)."""
@@ -154,7 +155,7 @@ def _rasterize(py, pz, i_start, i_end, y0, dy, ngrid, upper, env, seg, frac, str
 
 
 
-@njit(cache=True)
+@njit
 def _side_contacts(y_local, zc_up, phi_local, psi_local, rail_dy_local, rail_dz_up, rho_local,
                    w_lat, w_h, w_kap, r_lat, r_h, r_ang, r_kap, geo, kmax, window, prominence, out,
                    wy, wz, wx, ry, rz, env_w, env_r, seg_w, seg_r, frac_w, frac_r, gap, gapc, cand):

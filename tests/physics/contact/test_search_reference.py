@@ -11,9 +11,9 @@ or the NaN the work arrays are filled with here) changes a gap, a position or th
 more than rounding, and so does a candidate slot that another one overwrites.
 
 Pairs: S1002/60E1 (1435 / 1360 mm, r0 460 mm) and LMA/60N (the solver's TrackAssembly defaults: 1360 mm,
-r0 365 mm), both also with a coarse step equal to the fine one (stride 1, no coarse displacement), and
-the worn LMA of the wear loop on 60E1 whose coarse minimum at y = -9.2 mm lies beyond the fine rescan
-(the widening branch, tests/physics/wear/test_worn_contact.py).
+r0 365 mm), both also with a 0.1 mm coarse step (every profile point, two fine cells a coarse one),
+and the worn LMA of the wear loop on 60E1, whose left wheel's coarse minimum at y = -9.2 mm lies
+beyond the fine rescan (the widening branch, tests/physics/wear/test_worn_contact.py).
 """
 
 from __future__ import annotations
@@ -94,7 +94,7 @@ def test_search_equals_reference(name, coarse):
         s = 1.0 if side == "right" else -1.0
         poses = list(_poses(rng, DRAWS))
         if name.startswith("worn"):
-            poses.append((-s * 9.2e-3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3, 2e-3, 5e-5))
+            poses.append((s * 9.2e-3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3, 2e-3, 5e-5))  # the right one mirrored
         for pose in poses:
             *motion, kmax, window, prominence = pose
             out = np.full(kmax * NFIELD, np.nan)
