@@ -149,7 +149,7 @@ from .common import (
     NCD,
     SECTION_INLINE,
 )
-from .track import flexible_rail_motion
+from .track import flexible_wheelset_motion
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -467,6 +467,11 @@ def contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk
         wy = omt
         wz = qd[o + 5] + v * kap + omt * phi
         npt = 0
+        if flex:
+            # the flexible rails under both wheels (one window position per wheelset)
+            win = int(ws[w, W_CAR])
+            flexible_wheelset_motion(q, qd, trk, trk_tab, win, s_ref + body[ibody, B_OFFSET] - trk[win, TK_X0],
+                                     rail_vel > 0.0, trk_work, 2 * w)
         for side in range(2):
             iw = 2 * w + side
             sg = -1.0 if side == 0 else 1.0
@@ -489,9 +494,6 @@ def contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk
                 itab = int(ws[w, W_TAB_R])
             if flex:
                 # the flexible rail under the wheel: its head moves laterally by y + h φ
-                win = int(ws[w, W_CAR])
-                flexible_rail_motion(q, qd, trk, trk_tab, win, side,
-                                     s_ref + body[ibody, B_OFFSET] - trk[win, TK_X0], trk_work, iw)
                 phir = trk_work[iw, TW_PHI]
                 yrail = yirr + trk_work[iw, TW_Y] + head * phir
                 zrail = zirr + trk_work[iw, TW_Z]
