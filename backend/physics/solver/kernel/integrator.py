@@ -77,6 +77,8 @@ def creep_filter(a, cdamp, cidx, cmass, kdt, mat, vec, nsol):
         ncol = nsol
         for i in range(NCD):
             gi = cidx[w, i]
+            if gi < 0 and i >= nsol:
+                continue  # no rail DOF here (a rigid rail; the flexible track): nothing to solve
             km = kdt / cmass[w, i]
             for j in range(ncol):
                 mat[i, j] = km * cdamp[w, i, j] if (gi >= 0 and cidx[w, j] >= 0) else 0.0
@@ -91,7 +93,7 @@ def creep_filter(a, cdamp, cidx, cmass, kdt, mat, vec, nsol):
                     best = abs(mat[i, k])
                     p = i
             if p != k:
-                for j in range(NCD):
+                for j in range(nsol):  # the columns from nsol on are not read
                     tmp = mat[k, j]
                     mat[k, j] = mat[p, j]
                     mat[p, j] = tmp
@@ -111,6 +113,8 @@ def creep_filter(a, cdamp, cidx, cmass, kdt, mat, vec, nsol):
                 acc -= mat[i, j] * vec[j]
             vec[i] = acc / mat[i, i]
         for i in range(nsol, NCD):  # rails: x_r = a_r − A_rw x_w
+            if cidx[w, i] < 0:
+                continue
             acc = vec[i]
             for j in range(nsol):
                 acc -= mat[i, j] * vec[j]
