@@ -47,9 +47,9 @@ EXPLICIT_STEP_S_PER_KMH = 9e-6
 #: The flexible track's time step when the scenario gives none [s]: the contact on the rails'
 #: modes bounds it at 7.07e-5 s on the yard example (docs/track.md, "Step").
 FLEXIBLE_STEP_S = 7.0e-5
-#: The flexible track's cost per step and car over the lumped track's: 8.00 against 2.65 µs,
-#: `benchmarks/dynamics.py --track lumped flexible` (docs/track.md, "Cost"), rounded up.
-FLEXIBLE_COST_FACTOR = 3.5
+#: The flexible track's cost per step and car over the lumped track's: 1.4-1.6 (1 and 6 cars, CPU
+#: time and `benchmarks/dynamics.py --track lumped flexible`; docs/track.md, "Cost"), rounded up.
+FLEXIBLE_COST_FACTOR = 2.0
 #: With the rails' velocities in the creepages the flexible track's step is bounded by their creep
 #: damping, ≈ proportional to speed: 8.9e-7 s at 10 km/h (engine.rail_creep_rate) [s per km/h].
 RAIL_CREEP_STEP_S_PER_KMH = 8.9e-8

@@ -126,8 +126,8 @@ def test_a_job_over_the_cpu_budget_is_refused_with_the_estimate_and_the_setting(
 
 def test_a_flexible_track_run_with_the_rails_velocities_is_estimated_at_its_own_step(keyed) -> None:
     """The flexible track with the rails' velocities in the creepages steps at ≈ 8e-7 s at 10 km/h
-    (their creep damping, docs/track.md) and costs 3.5 times the lumped track per step: the whole
-    yard line at 10 km/h, 1 car, ≈ 8e7 steps, ≈ 3 300 CPU s, is over a 600 s budget, where the same
+    (their creep damping, docs/track.md) and costs 2 times the lumped track per step: the whole
+    yard line at 10 km/h, 1 car, ≈ 8e7 steps, ≈ 1 900 CPU s, is over a 600 s budget, where the same
     run on the lumped track (≈ 3e5 steps, ≈ 6 CPU s) is accepted."""
     client, keys, _ = keyed
     lumped = _scenario(speed={"constant_kmh": 10.0})
@@ -137,7 +137,7 @@ def test_a_flexible_track_run_with_the_rails_velocities_is_estimated_at_its_own_
                      solver={"rail_velocity_in_creepage": True})
     body["scenario"]["scenario"]["line"] = {"name": "zhou2023-yard"}
     problem = _refused(keyed, "/api/v1/simulations", body, "RAILWEAR_MAX_JOB_CPU_S", "flexible track")
-    assert 2000 < problem["estimate_cpu_s"] < 5000
+    assert 1200 < problem["estimate_cpu_s"] < 3000
 
 
 def test_an_engineer_key_over_its_job_quota_gets_429_and_an_admin_key_does_not(keyed) -> None:
