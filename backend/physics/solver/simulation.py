@@ -52,7 +52,8 @@ DYNAMICS_MODEL_HISTORY = {
     3: "a generated gauge component is held within the sections' gauge tolerance (track.tolerance)",
     4: "contact points of one wheel whose Hertz ellipses overlap share their force (multi-point tables)",
     5: "a spectrum irregularity's realisation depends on the line and the seed only, not on the train's length; "
-       "its gauge is held within tolerance from the line's start on (no wheel runs on it before)",
+       "its gauge is held within tolerance from the line's start on (no wheel runs on it before); 'auto' creep "
+       "damping stays explicit where the implicit bound is no longer (the flexible track)",
 }
 _CONTACT_CACHE: OrderedDict[str, tuple[ContactSetup, np.ndarray]] = OrderedDict()
 _PROFILE_CACHE: dict[str, Any] = {}
@@ -296,6 +297,14 @@ def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_ki
     return samples, line
 
 
+def _rail_contact(stab: dict) -> tuple[float, float] | None:
+    """The flexible rails' contact bound and frequency of an earlier ``time_step_bound`` (reused:
+    it is an eigenvalue problem on the window's modes), None on the lumped track."""
+    if "rail_contact_bound_s" not in stab:
+        return None
+    return stab["rail_contact_bound_s"], stab["rail_contact_omega_rad_s"]
+
+
 def irregularity_margin(run_in_m: float) -> float:
     """Margin [m] beyond each end of the line over which a spectrum irregularity is synthesised:
     ``IRREGULARITY_MARGIN_M``, or its next multiple that holds the train's run-in ``run_in_m``."""
@@ -488,16 +497,27 @@ def simulate(
         # explicit while it allows the step (cheaper per step); implicit where the creep damping
         # f/v would force a smaller one (low speed)
         stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping="explicit")
-        explicit_dt = 0.9 * stab["time_step_bound_s"]
+        explicit_dt = min(DEFAULT_MAX_STEP if max_time_step_s is None else max_time_step_s,
+                          0.9 * stab["time_step_bound_s"])
         if dt is not None:
             creep_damping = "explicit" if dt <= stab["time_step_bound_s"] else "implicit"
+        elif explicit_dt * IMPLICIT_MIN_GAIN >= DEFAULT_MAX_STEP:
+            creep_damping = "explicit"
         else:
-            creep_damping = "explicit" if explicit_dt * IMPLICIT_MIN_GAIN >= DEFAULT_MAX_STEP else "implicit"
-    if creep_damping == "implicit" or scenario.solver.creep_damping != "auto":
-        rail = None if "rail_contact_bound_s" not in stab else \
-            (stab["rail_contact_bound_s"], stab["rail_contact_omega_rad_s"])
-        stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping=creep_damping,
-                               rail_contact=rail)
+            # implicit only where its own bound lengthens the step by IMPLICIT_MIN_GAIN: on the flexible
+            # track the rails' contact modes bound both alike (7.9e-5 s on the yard), and there the
+            # explicit step is the cheaper one (the filter costs ≈ 13 % of a flexible step)
+            implicit = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping="implicit",
+                                       rail_contact=_rail_contact(stab))
+            if min(IMPLICIT_MAX_STEP, 0.9 * implicit["time_step_bound_s"]) > IMPLICIT_MIN_GAIN * explicit_dt:
+                creep_damping, stab = "implicit", implicit
+            else:
+                creep_damping = "explicit"
+    elif creep_damping == "implicit" or scenario.solver.creep_damping != "auto":
+        stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping=creep_damping)
+    if dt is not None and creep_damping == "implicit" and scenario.solver.creep_damping == "auto":
+        stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping="implicit",
+                               rail_contact=_rail_contact(stab))
     if dt is None:
         # the implicit creep treatment keeps its validated cap; max_time_step_s lifts the explicit one
         cap = IMPLICIT_MAX_STEP if creep_damping == "implicit" else (
