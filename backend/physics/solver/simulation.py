@@ -267,9 +267,9 @@ def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_ki
         # the generated gauge stays within the sections' maintenance tolerance (track.tolerance), from
         # the line's start on: before it every run's fade-in keeps the irregularity zero, so a peak
         # there must not scale the track the wheels run on (beyond the end the leading wheels run out)
-        lo, hi = section_tolerance_bands(line, irr.chainage, tolerance)
+        g_lo, g_hi = section_tolerance_bands(line, irr.chainage, tolerance)
         unused = irr.chainage < line_start
-        irr, k = hold_gauge(irr, np.where(unused, -np.inf, lo), np.where(unused, np.inf, hi))
+        irr, k = hold_gauge(irr, np.where(unused, -np.inf, g_lo), np.where(unused, np.inf, g_hi))
         track = {"gauge_tolerance": tolerance.to_dict(), "gauge_scale": k, "band_m": list(band)}
     elif irregularity_kind == "measured":
         from backend.physics.track import parse_irregularity_csv
