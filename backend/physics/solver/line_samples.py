@@ -139,14 +139,16 @@ def constant_curve(radius: float, length: float = 1000.0, ds: float = 0.1, s0: f
 
 
 def from_track(line, irregularity=None, ds: float = 0.1, before: float = 0.0, after: float = 0.0,
-               mirror: bool = False, ramp: tuple[float, float] | None = None) -> LineSamples:
+               mirror: bool = False, ramp: tuple[float, float] | None = None,
+               ramp_out: tuple[float, float] | None = None) -> LineSamples:
     """Resample a :class:`backend.physics.track.Line` (and optional ``RailIrregularity``).
 
     Curvature, cant angle and gauge come from the track module's compiled geometry; the
     grid extends ``before`` / ``after`` [m] beyond the line's ends as straight tangent track
     (zero curvature and cant, nominal gauge) so a whole train fits. The irregularity is zero
     outside its sampled range. ``ramp = (s0, s1)`` fades the irregularity in linearly between
-    the two chainages (zero before s0), so a train starts from its static state on smooth rails.
+    the two chainages (zero before s0), so a train starts from its static state on smooth rails;
+    ``ramp_out = (e0, e1)`` fades it out between them (zero beyond e1).
     """
     curvature, cant, widening, (a, b) = _track_grid(line, float(before), float(after), float(ds))
 
@@ -158,6 +160,8 @@ def from_track(line, irregularity=None, ds: float = 0.1, before: float = 0.0, af
             t = irregularity.table
             out = []
             fade = np.ones_like(s) if ramp is None else np.clip((s - ramp[0]) / max(ramp[1] - ramp[0], 1e-9), 0, 1)
+            if ramp_out is not None:
+                fade = fade * np.clip((ramp_out[1] - s) / max(ramp_out[1] - ramp_out[0], 1e-9), 0, 1)
             for name in ("lateral_left", "vertical_left", "lateral_right", "vertical_right"):
                 row = t[("vertical_left", "vertical_right", "lateral_left", "lateral_right").index(name)]
                 out.append(fade * np.interp(s, c, row, left=0.0, right=0.0))

@@ -52,8 +52,9 @@ DYNAMICS_MODEL_HISTORY = {
     3: "a generated gauge component is held within the sections' gauge tolerance (track.tolerance)",
     4: "contact points of one wheel whose Hertz ellipses overlap share their force (multi-point tables)",
     5: "a spectrum irregularity's realisation depends on the line and the seed only, not on the train's length; "
-       "its gauge is held within tolerance from the line's start on (no wheel runs on it before); 'auto' creep "
-       "damping stays explicit where the implicit bound is no longer (the flexible track)",
+       "it fades out over 10 m beyond the line's end and its gauge is held within tolerance on the line only "
+       "(no wheel meets it outside); 'auto' creep damping stays explicit where the implicit bound is no longer "
+       "(the flexible track)",
 }
 _CONTACT_CACHE: OrderedDict[str, tuple[ContactSetup, np.ndarray]] = OrderedDict()
 _PROFILE_CACHE: dict[str, Any] = {}
@@ -264,11 +265,11 @@ def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_ki
                                start_chainage=line_start - margin, band_m=band)
         if ir.scale != 1.0:
             irr = replace(irr, table=irr.table * ir.scale)
-        # the generated gauge stays within the sections' maintenance tolerance (track.tolerance), from
-        # the line's start on: before it every run's fade-in keeps the irregularity zero, so a peak
-        # there must not scale the track the wheels run on (beyond the end the leading wheels run out)
+        # the generated gauge stays within the sections' maintenance tolerance (track.tolerance) on
+        # the line: before it every run's fade-in, beyond it the fade-out, keep the irregularity zero,
+        # so a peak there must not scale the track the wheels run on
         g_lo, g_hi = section_tolerance_bands(line, irr.chainage, tolerance)
-        unused = irr.chainage < line_start
+        unused = (irr.chainage < line_start) | (irr.chainage > end + RAMP_LENGTH)
         irr, k = hold_gauge(irr, np.where(unused, -np.inf, g_lo), np.where(unused, np.inf, g_hi))
         track = {"gauge_tolerance": tolerance.to_dict(), "gauge_scale": k, "band_m": list(band)}
     elif irregularity_kind == "measured":
@@ -289,9 +290,11 @@ def _line(scenario: Scenario, train_length: float, mirror: bool, irregularity_ki
                                             sources=tolerance.source)}
     s_on = start if start is not None else line_start
     # the train starts on smooth rails: the irregularity fades in over the 10 m ahead of the leading
-    # wheelset's start (trailing wheelsets meet it faded where they pass the same chainages)
+    # wheelset's start (trailing wheelsets meet it faded where they pass the same chainages); beyond
+    # the line's end, where the leading wheels run out until the last one leaves it, the tangent the
+    # samples add is not the line's track: the irregularity fades out over 10 m there
     samples = from_track(line, irr, ds=0.1, before=before, after=after, mirror=mirror,
-                         ramp=(s_on, s_on + RAMP_LENGTH))
+                         ramp=(s_on, s_on + RAMP_LENGTH), ramp_out=(end, end + RAMP_LENGTH))
     samples.track = track
     samples.data.flags.writeable = False  # shared through _LINE_CACHE
     return samples, line

@@ -113,3 +113,21 @@ def test_a_gauge_peak_before_the_line_does_not_scale_the_track():
     t = raw.table  # vertical_left, vertical_right, lateral_left, lateral_right
     np.testing.assert_allclose(on[:, L.L_Y_LEFT], np.interp(s, c, t[2]), rtol=0, atol=1e-12)
     np.testing.assert_allclose(on[:, L.L_Y_RIGHT], np.interp(s, c, t[3]), rtol=0, atol=1e-12)
+
+
+def test_the_irregularity_fades_out_beyond_the_line():
+    """Beyond the line's end the samples add tangent track for the leading wheels to run out on
+    until the last wheelset leaves the line; it is not the line's track, so the irregularity fades
+    out over ``RAMP_LENGTH`` there (zero from 10 m on), as it fades in at a run's start, and the gauge
+    hold counts the line only."""
+    sc = load_scenario(EXAMPLE)
+    line = sim.scenario_line(sc)
+    end = line.sections[-1].end_chainage
+    six, _ = sim._line_cached(sc, 99.0, False, "spectrum", "fra5", 4, None)
+    cols = [L.L_Y_LEFT, L.L_Z_LEFT, L.L_Y_RIGHT, L.L_Z_RIGHT]
+    s = six.s
+    assert s[-1] > end + 90.0  # the 6-car train's run-out
+    assert np.max(np.abs(six.data[(s > end - 20.0) & (s < end)][:, cols])) > 1e-4
+    assert np.all(six.data[s >= end + sim.RAMP_LENGTH][:, cols] == 0.0)
+    # seed 4's worst gauge lies beyond the line's end: the line's own track is not scaled for it
+    assert six.track["gauge_scale"] == 1.0
