@@ -121,7 +121,10 @@ def _submit(args: argparse.Namespace) -> int:
             print(f"  {out['job']['status']}" + (f": {out['job']['error']}" if out["job"].get("error") else ""))
         if out.get("result") and args.kind == "sweep":
             for state, d in (out["result"].get("decision") or {}).items():
-                print(f"  {state}: safe speed {d.get('safe_speed_kmh')} km/h, governing {d.get('governing_criterion')}")
+                if d.get("resolved") is False:
+                    print(f"  {state}: not resolved: {d.get('unresolved_reason')}")
+                else:
+                    print(f"  {state}: safe speed {d.get('safe_speed_kmh')} km/h, governing {d.get('governing_criterion')}")
     return 1 if "job" in out and out["job"]["status"] != "succeeded" else 0
 
 

@@ -20,8 +20,8 @@ mixture of irregularities and friction states.
 Prints per state and speed the criteria (``max_q_over_p``, ``q_over_p_over_limit_s``,
 ``max_unloading``, ``max_axle_lateral_force_kN``, ``axle_lateral_force_limit_kN``,
 ``sperling_lateral``, ``sperling_vertical``) and per state the ``decision``
-(``safe_speed_kmh`` — null if no tested speed is safe —, ``governing_criterion``,
-``location``). Exit code 0 on success, 2 for a bad request, 1 when a simulation fails.
+(``safe_speed_kmh`` — null if no tested speed is safe, or if the decision is not resolved
+(``resolved`` false, ``unresolved_reason`` says why) —, ``governing_criterion``, ``location``). Exit code 0 on success, 2 for a bad request, 1 when a simulation fails.
 
 A hidden ``--evaluator MODULE:FUNCTION`` replaces the dynamics engine by another picklable
 ``evaluator(case, profile) -> RunAssessment`` (used by the tests).

@@ -165,7 +165,8 @@ def forecast_provenance(forecast_id: int, trigger: str | None, params: Any, crea
 
 def decision_summary(session: Session, *, sweep_id: int | None = None, demo: bool = True) -> dict[str, Any] | None:
     """The latest decision per line section and wear state with where it came from; the items
-    are the sections whose posted speed is above the safe speed. None before any decision.
+    are the sections whose posted speed is above the safe speed, and those whose decision the model
+    could not support (``resolved`` false, with its reason). None before any decision.
 
     ``sweep_id``: only that sweep's decisions (KeyError when it has none); ``demo=False``: the
     latest decision per section and state from a sweep that is not the demo's reduced one (the
@@ -204,7 +205,7 @@ def decision_summary(session: Session, *, sweep_id: int | None = None, demo: boo
                   "start_chainage_m": r.start_chainage_m, "end_chainage_m": r.end_chainage_m, "state": r.state,
                   "posted_speed_kmh": r.posted_speed_kmh, "safe_speed_kmh": r.safe_speed_kmh,
                   "governing_criterion": r.governing_criterion, "sweep_id": r.sweep_id, "decided_at": r.created_at,
-                  "unresolved_reason": r.unresolved_reason if r.resolved is False else None,
+                  "resolved": r.resolved, "unresolved_reason": r.unresolved_reason if r.resolved is False else None,
                   "sweep": sweeps.get(r.sweep_id)} for r in rows if r.posted_exceeds_safe or r.resolved is False]
     except KeyError:
         raise

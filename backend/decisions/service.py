@@ -178,7 +178,8 @@ def line_sections(scenario: Any) -> tuple[str, list[Any]]:
 def write_decision(session: Session, sweep: Sweep, scenario: Any, result: Any,
                    contact_jumps: dict[str, list[dict[str, Any]]] | None = None) -> list[SpeedDecision]:
     """Criteria rows and one decision per (section, state); returns the decisions that changed (new,
-    another safe speed, or gained / lost a contact jump: ``_validity_flipped``).
+    another safe speed, resolved against not resolved, or gained / lost a contact jump:
+    ``_validity_flipped``).
 
     ``contact_jumps``: per state the tread-to-flange jumps of its contact tables
     (``backend.physics.assessment.sweep.state_contact_jumps``), stored in the sweep's result and

@@ -230,7 +230,7 @@ function renderDecisions() {
   // one row per line, wear state and verdict: the sections it covers
   const groups = new Map();
   for (const x of items) {
-    const key = [x.line, x.state, x.posted_speed_kmh, x.safe_speed_kmh, x.governing_criterion, x.sweep_id, x.unresolved_reason].join("|");
+    const key = [x.line, x.state, x.posted_speed_kmh, x.safe_speed_kmh, x.governing_criterion, x.sweep_id, x.resolved, x.unresolved_reason].join("|");
     if (!groups.has(key)) groups.set(key, { ...x, sections: [], from: x.start_chainage_m, to: x.end_chainage_m });
     const g = groups.get(key);
     g.sections.push(x.section);
@@ -238,7 +238,7 @@ function renderDecisions() {
     g.to = Math.max(g.to, x.end_chainage_m);
   }
   const sections = new Set(items.map((x) => `${x.line}|${x.section}`)).size;
-  const open = items.filter((x) => x.unresolved_reason).length;
+  const open = items.filter((x) => x.resolved === false).length;
   setState("decisions-status", "error", `${plural(sections, "section")} (${plural(items.length, "decision")} over the wear states; ${d.basis?.rule ?? "latest"}) where the posted speed exceeds the safe speed${open ? `, or where the model could not support a decision (${open})` : ""}:`);
   const table = el("table", { class: "data", id: "decisions-table" },
     el("thead", {}, el("tr", {}, ...["Line", "Sections", "Chainage [m]", "Wear state", "Posted [km/h]", "Safe [km/h]", "Governing criterion", "From", ""].map((h) => el("th", {}, h)))));
@@ -246,7 +246,7 @@ function renderDecisions() {
   for (const x of groups.values()) {
     tb.append(el("tr", { class: "flag", "data-line": x.line, "data-state": x.state }, el("td", {}, x.line ?? "–"), el("td", {}, x.sections.join(", ")),
       el("td", { class: "num" }, `${fmt(x.from, 0)}–${fmt(x.to, 0)}`),
-      el("td", {}, x.state ?? "–"), el("td", { class: "num" }, fmt(x.posted_speed_kmh, 0)), x.unresolved_reason ? el("td", { class: "wrap unresolved", title: x.unresolved_reason }, `not resolved: ${x.unresolved_reason}`) : el("td", { class: "num" }, x.safe_speed_kmh === null ? "none of the tested" : fmt(x.safe_speed_kmh, 0)),
+      el("td", {}, x.state ?? "–"), el("td", { class: "num" }, fmt(x.posted_speed_kmh, 0)), x.resolved === false ? el("td", { class: "wrap unresolved", title: x.unresolved_reason || "" }, `not resolved: ${x.unresolved_reason || "no reason recorded"}`) : el("td", { class: "num" }, x.safe_speed_kmh === null ? "none of the tested" : fmt(x.safe_speed_kmh, 0)),
       el("td", {}, label(x.governing_criterion)),
       el("td", { class: "wrap provenance", "data-sweep": x.sweep_id }, sweepProvenance(x.sweep) || `sweep ${x.sweep_id}`),
       el("td", {}, el("a", { href: x.sweep_id ? `/static/speed.html?sweep=${x.sweep_id}&state=${encodeURIComponent(x.state)}` : "/static/speed.html" }, "speed limits →"))));

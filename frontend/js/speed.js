@@ -372,6 +372,11 @@ async function drawLine(lineName) {
   const decisions = state.decisions || [];
   const over = decisions.filter((d) => d.posted_exceeds_safe && d.state === state.selected);
   const decided = decisions.filter((d) => d.state === state.selected);
+  // a decision the model could not support has no safe speed: flagged as such, not as "ok" or "none"
+  const open = (d) => d.resolved === false;
+  const unresolved = decided.filter(open);
+  const flagged = (d) => d.posted_exceeds_safe || open(d);
+  const safeText = (d) => (open(d) ? "not resolved" : d.safe_speed_kmh === null ? "none" : fmt(d.safe_speed_kmh, 0));
   const traces = [
     { type: "scatter", mode: "lines", name: "plan", x: g.x_m, y: g.y_m, line: { color: COLORS.accent, width: 2 }, xaxis: "x", yaxis: "y", hovertemplate: "x %{x:.1f} m, y %{y:.1f} m<extra></extra>" },
     { type: "scatter", mode: "lines", name: "curvature [1/km]", x: g.chainage_m, y: g.curvature_1_per_m.map((k) => k * 1000), line: { color: "#d9822b" }, xaxis: "x2", yaxis: "y2" },
@@ -379,12 +384,12 @@ async function drawLine(lineName) {
   const inSection = (d) => g.chainage_m.map((c, i) => (c >= d.start_chainage_m && c <= d.end_chainage_m ? i : -1)).filter((i) => i >= 0);
   for (const d of decided) {
     const idx = inSection(d);
-    traces.push({ type: "scatter", mode: "lines", name: `section ${d.section_position}: safe ${d.safe_speed_kmh === null ? "none" : fmt(d.safe_speed_kmh, 0) + " km/h"}, posted ${fmt(d.posted_speed_kmh, 0)} km/h`,
+    traces.push({ type: "scatter", mode: "lines", name: `section ${d.section_position}: safe ${open(d) || d.safe_speed_kmh === null ? safeText(d) : fmt(d.safe_speed_kmh, 0) + " km/h"}, posted ${fmt(d.posted_speed_kmh, 0)} km/h`,
       x: idx.map((i) => g.x_m[i]), y: idx.map((i) => g.y_m[i]), xaxis: "x", yaxis: "y", showlegend: false,
-      line: { color: d.posted_exceeds_safe ? COLORS.limit : COLORS.ok, width: 6 }, opacity: 0.6, meta: { section: d.section_position } });
+      line: { color: flagged(d) ? COLORS.limit : COLORS.ok, width: 6 }, opacity: 0.6, meta: { section: d.section_position } });
   }
   const shapes = decided.map((d) => ({ type: "rect", xref: "x2", yref: "y2 domain", x0: d.start_chainage_m, x1: d.end_chainage_m, y0: 0, y1: 1,
-    fillcolor: d.posted_exceeds_safe ? "rgba(180,35,24,0.15)" : "rgba(26,127,55,0.10)", line: { width: 0 }, layer: "below" }));
+    fillcolor: flagged(d) ? "rgba(180,35,24,0.15)" : "rgba(26,127,55,0.10)", line: { width: 0 }, layer: "below" }));
   const loc = state.doc.states[state.selected]?.decision?.location;
   if (loc && loc.chainage !== undefined && loc.chainage !== null) {
     shapes.push({ type: "line", xref: "x2", yref: "y2 domain", x0: loc.chainage, x1: loc.chainage, y0: 0, y1: 1, line: { color: COLORS.limit, width: 1.5, dash: "dot" } });
@@ -397,12 +402,13 @@ async function drawLine(lineName) {
   const tbody = document.querySelector("#sections-table tbody");
   tbody.replaceChildren();
   for (const d of decided) {
-    tbody.append(el("tr", { class: d.posted_exceeds_safe ? "flag" : null },
+    tbody.append(el("tr", { class: flagged(d) ? "flag" : null, "data-section": String(d.section_position) },
       el("td", {}, String(d.section_position)), el("td", {}, d.section_type), el("td", { class: "num" }, `${fmt(d.start_chainage_m, 0)}–${fmt(d.end_chainage_m, 0)}`),
-      el("td", { class: "num" }, fmt(d.posted_speed_kmh, 0)), el("td", { class: "num" }, d.safe_speed_kmh === null ? "none" : fmt(d.safe_speed_kmh, 0)),
-      el("td", {}, d.posted_exceeds_safe ? "posted > safe: lower the limit" : "ok"), el("td", {}, CRITERIA_LABELS[d.governing_criterion] || label(d.governing_criterion))));
+      el("td", { class: "num" }, fmt(d.posted_speed_kmh, 0)), el("td", { class: "num" }, safeText(d)),
+      el("td", { title: open(d) ? d.unresolved_reason || "" : null }, open(d) ? `not resolved: ${d.unresolved_reason || "no reason recorded"}` : d.posted_exceeds_safe ? "posted > safe: lower the limit" : "ok"), el("td", {}, CRITERIA_LABELS[d.governing_criterion] || label(d.governing_criterion))));
   }
   if (!decided.length) setState("sections-status", "empty", "No decision per section for this state yet (the sweep is still deciding, or failed).");
+  else if (unresolved.length) setState("sections-status", "error", `${unresolved.length} section(s) without a decision in ${state.selected} (the model could not support one)${over.length ? `, ${over.length} posted above the safe speed` : ""}`);
   else setState("sections-status", over.length ? "error" : "ok", over.length ? `${over.length} section(s) posted above the safe speed in ${state.selected}` : `every section's posted speed is within the safe speed in ${state.selected}`);
 }
 

@@ -252,6 +252,9 @@ def test_speed_page_says_a_decision_is_not_resolved(page, demo):
         body = _json.loads(route.fetch().text())
         body["decision"]["new-worn"] = {**body["decision"]["new-worn"], "safe_speed_kmh": None, "resolved": False,
                                         "unresolved_reason": reason}
+        for row in body["decisions"]:  # the sweep's decision rows, as the service stores them
+            if row["state"] == "new-worn":
+                row.update(safe_speed_kmh=None, resolved=False, unresolved_reason=reason, posted_exceeds_safe=False)
         route.fulfill(status=200, content_type="application/json", body=_json.dumps(body))
 
     page.page.route(f"**/api/v1/sweeps/{demo['sweep_id']}", unresolve)
@@ -259,6 +262,16 @@ def test_speed_page_says_a_decision_is_not_resolved(page, demo):
     text = page.page.text_content("#decision p[data-state='new-worn']")
     assert "not resolved" in text and reason in text and "none of the tested" not in text
     assert "20 km/h" in page.page.text_content("#decision p[data-state='new-new']")
+    # the sections of the unresolved state: flagged, "not resolved" with the reason, not "ok"
+    page.page.click("#state-switch button[data-state='new-worn']")
+    page.page.wait_for_function("() => document.body.dataset.state === 'new-worn'")
+    rows = page.page.locator("#sections-table tbody tr")
+    assert rows.count() > 0
+    for i in range(rows.count()):
+        cells = rows.nth(i).locator("td")
+        assert cells.nth(4).text_content() == "not resolved" and reason in cells.nth(5).text_content()
+        assert rows.nth(i).get_attribute("class") == "flag"
+    assert "without a decision in new-worn" in page.page.text_content("#sections-status")
     assert page.errors == [], page.errors
 
 

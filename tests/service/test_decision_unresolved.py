@@ -62,11 +62,13 @@ def test_an_unresolved_decision_is_stored_with_its_reason(db_settings):
         session.commit()
         first = sweep.id
 
-        # the same state settled by a later sweep at the same (null → 10 km/h) or any speed is a change
-        _, changed, later = _decide(session, "zhou2023-yard", {state_open: {"safe_speed_kmh": 10.0, "resolved": True}})
-        assert {r.section_position for r in changed} == {r.section_position for r in later}
-        assert all(r.changed for r in later)
-        session.rollback()
+        # the same state settled by a later sweep is a change, whatever its speed; so is a decision
+        # without a safe speed that is no longer unresolved (none of the tested speeds safe, the same null)
+        for settled in ({"safe_speed_kmh": 10.0, "resolved": True}, {"safe_speed_kmh": None, "resolved": True}):
+            _, changed, later = _decide(session, "zhou2023-yard", {state_open: settled})
+            assert {r.section_position for r in changed} == {r.section_position for r in later}
+            assert all(r.changed for r in later)
+            session.rollback()
 
     with TestClient(app) as c:
         doc = c.get("/api/v1/decisions", params={"line": line, "state": state_open, "resolved": "false"}).json()

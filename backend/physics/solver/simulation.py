@@ -500,8 +500,9 @@ def simulate(
         # explicit while it allows the step (cheaper per step); implicit where the creep damping
         # f/v would force a smaller one (low speed)
         stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping="explicit")
-        explicit_dt = min(DEFAULT_MAX_STEP if max_time_step_s is None else max_time_step_s,
-                          0.9 * stab["time_step_bound_s"])
+        # the choice is on the bounds (against the default cap): a caller's max_time_step_s caps the
+        # step taken, not which treatment takes it
+        explicit_dt = min(DEFAULT_MAX_STEP, 0.9 * stab["time_step_bound_s"])
         if dt is not None:
             creep_damping = "explicit" if dt <= stab["time_step_bound_s"] else "implicit"
         elif explicit_dt * IMPLICIT_MIN_GAIN >= DEFAULT_MAX_STEP:
@@ -516,7 +517,7 @@ def simulate(
                 creep_damping, stab = "implicit", implicit
             else:
                 creep_damping = "explicit"
-    elif creep_damping == "implicit" or scenario.solver.creep_damping != "auto":
+    else:
         stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping=creep_damping)
     if dt is not None and creep_damping == "implicit" and scenario.solver.creep_damping == "auto":
         stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping="implicit",

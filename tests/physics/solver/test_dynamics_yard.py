@@ -92,8 +92,8 @@ def test_yard_halving_the_step_keeps_peak_q_over_p(yard_run):
     reference being the finest step. Seed 1: wheel 1 0.9525 / 0.9538 / 0.9548 / 0.9552 at 2e-4 /
     1e-4 / 5e-5 / 2.5e-5 s (43.6 m), wheel 5 0.8469 / 0.8502 / 0.8515 / 0.8521. The wheels off the
     flange (peaks 0.38–0.47, at the curve entries) peak in short tread transients that one record
-    sample (2 ms) catches or not: wheel 3 0.3875 / 0.3875 / 0.3825 / 0.3875, not monotone (an
-    earlier realisation of seed 1 gave ±3 %); they are held to 0.02 of Q/P, far below what moves a
+    sample (2 ms) catches or not: wheel 3 0.3875 / 0.3875 / 0.3825 / 0.3875, not monotone
+    (±1.3 %); they are held to 0.02 of Q/P, far below what moves a
     decision (the limit is 0.8)."""
     # the default step: 0.9 × the stability bound, capped at 2e-4 s (the branch tables' points, each loaded by
     # its own approach, make the static contact stiffer than one slot per wheel: 1.92e-4 s)

@@ -152,8 +152,12 @@ def test_auto_mode_stays_explicit_where_the_implicit_step_is_no_longer():
     stab = res.summary["stability"]
     assert stab["creep_damping"] == "explicit"
     assert res.summary["time_step_s"] == pytest.approx(0.9 * stab["time_step_bound_s"])
-    assert res.summary["time_step_s"] * S.IMPLICIT_MIN_GAIN < S.DEFAULT_MAX_STEP  # the old rule took implicit here
+    assert res.summary["time_step_s"] * S.IMPLICIT_MIN_GAIN < S.DEFAULT_MAX_STEP  # short of the lumped cap
     lumped = simulate(sc, cars=1, speed_kmh=5.0, seed=0, max_simulated_time_s=0.01)
     assert lumped.summary["stability"]["creep_damping"] == "implicit"
     assert lumped.summary["time_step_s"] == pytest.approx(S.IMPLICIT_MAX_STEP)
+    # a caller's cap on the step caps the step, it does not choose the treatment
+    capped = simulate(sc, cars=1, speed_kmh=25.0, seed=0, max_simulated_time_s=0.01, max_time_step_s=1e-4)
+    assert capped.summary["stability"]["creep_damping"] == "explicit"
+    assert capped.summary["time_step_s"] == pytest.approx(1e-4)
 

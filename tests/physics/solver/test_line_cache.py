@@ -69,9 +69,8 @@ def test_the_irregularity_fades_in_at_the_runs_own_start(tmp_path):
 def test_the_irregularity_is_the_tracks_not_the_trains(tmp_path):
     """One seed is one track: a 1-car train (wheelset span 14 m) and a 6-car one (99 m) see the same
     irregularity at every chainage of the line. The FFT synthesis draws one random phase per
-    wavenumber of its sample, so a sample whose length followed the train (as it did up to dynamics
-    model 4) gave the two trains two different tracks; the sample now spans the line plus a fixed
-    margin (``IRREGULARITY_MARGIN_M``). A train whose run-in exceeds the margin takes its next
+    wavenumber of its sample, so a sample whose length followed the train would give the two trains
+    two different tracks; the sample spans the line plus a fixed margin (``IRREGULARITY_MARGIN_M``). A train whose run-in exceeds the margin takes its next
     multiple, and so another realisation."""
     sc = _scenario(tmp_path, write_line_csv(line_by_name("zhou2023-yard")))
     one, _ = sim._line_cached(sc, 14.0, False, "spectrum", "fra5", 3, None)

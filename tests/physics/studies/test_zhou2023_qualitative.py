@@ -93,7 +93,7 @@ def test_worn_wheel_on_worn_rail_lowers_q_over_p_against_new_wheel(worn_rail_see
     measured worn rail, 1 car, worst of seeds 0-9, dynamics model 5): 0.630 / 0.692 against
     0.761 / 0.815 at 10 and 25 km/h. Seed by seed the pairs are not separated (seed 6: 0.623
     against 0.603 at 10 km/h), and the worst of three seeds by less (seeds 0-2: 0.630 / 0.692
-    against 0.756 / 0.739; an earlier realisation of the seeds gave 0.016 at 25 km/h), so the claim
+    against 0.756 / 0.739, and 0.016 apart at 25 km/h on other realisations), so the claim
     is taken as the decision takes it, on the worst of many seeds. Asserted: at least 0.05 lower at
     both speeds, and below 0.8."""
     s = worn_rail_seeds
