@@ -1020,6 +1020,9 @@ def _staged(
     run: Callable[[Iterable[tuple[str, float, int]]], None],
 ) -> SweepResult:
     profile = request.profile
+    if model_limitations(request.scenario):
+        # no decision to refine: more seeds and bisection speeds would be spent on one not resolved
+        sequential, resolve = False, None
     set_a = {st: tuple(request.seeds) for st in request.states}
     set_b = {st: _next_seeds(request.seeds, len(request.seeds)) if sequential else () for st in request.states}
     final: dict[str, Decision] = {}

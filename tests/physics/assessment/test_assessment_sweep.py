@@ -180,9 +180,9 @@ def test_a_flexible_track_without_the_rails_rates_gives_no_decision():
                 assert "rail_velocity_in_creepage = true" in d.unresolved_reason
                 assert d.statement().startswith("not resolved")
             assert res.wear == {}
-            # the worst seed's time above Q/P 0.8 at 25 km/h (seed 0: 24 ms; the staged rule's seed 1: 25 ms)
-            assert res.tables["new-new"][SPEEDS[4]]["q_over_p_over_limit_s"].value == pytest.approx(
-                0.025 if staged else 0.024, abs=1e-9)
+            # the staged rule runs no further seeds for a decision it cannot resolve: seed 0's 24 ms
+            assert res.tables["new-new"][SPEEDS[4]]["q_over_p_over_limit_s"].value == pytest.approx(0.024, abs=1e-9)
+            assert {sd for (_, _, sd) in res.runs} == {0}
     for scenario in (with_rates, sc):
         res = run_sweep(make_request(scenario, SPEEDS, states=STATES, seeds=1), fake_evaluator, max_workers=1)
         assert res.decisions["new-new"].safe_speed == pytest.approx(20 * KMH)
