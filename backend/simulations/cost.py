@@ -173,8 +173,14 @@ def run_estimate(scenario: Scenario, extent: tuple[float, float], *, cars: int, 
         dt = min(FLEXIBLE_STEP_S, 0.9 * RAIL_CREEP_STEP_S_PER_KMH * v_kmh)
     elif sol.creep_damping == "explicit":
         dt = min(FLEXIBLE_STEP_S if flexible else DEFAULT_STEP_S, 0.9 * EXPLICIT_STEP_S_PER_KMH * v_kmh)
+    elif flexible:
+        from backend.physics.solver.simulation import IMPLICIT_MIN_GAIN
+
+        # "auto" keeps the explicit step while the implicit one is not IMPLICIT_MIN_GAIN longer: down
+        # to FLEXIBLE_STEP_S / IMPLICIT_MIN_GAIN where the creep damping bounds it (low speed)
+        dt = min(FLEXIBLE_STEP_S, max(FLEXIBLE_STEP_S / IMPLICIT_MIN_GAIN, 0.9 * EXPLICIT_STEP_S_PER_KMH * v_kmh))
     else:
-        dt = FLEXIBLE_STEP_S if flexible else DEFAULT_STEP_S
+        dt = DEFAULT_STEP_S
     steps = math.ceil(duration / dt)
     rec_every = max(1, round(1.0 / (sol.record_rate_hz * dt)))
     n_wheelsets = 4 * cars

@@ -169,3 +169,19 @@ def test_a_test_sized_simulation_is_accepted(keyed) -> None:
 
     assert client.post("/api/v1/simulations", json=_scenario(), headers=keys["admin"]).status_code == 202
     assert cost.MAX_SWEEP_CASES >= 40 and cost.MAX_FORECAST_STEPS >= 90
+
+
+def test_the_flexible_estimate_takes_the_explicit_step_auto_keeps_at_low_speed() -> None:
+    """``creep_damping = "auto"`` keeps the explicit step on the flexible track while the implicit one
+    is not ``IMPLICIT_MIN_GAIN`` longer: where the creep damping bounds it (low speed) the step falls
+    to 7e-5 / 1.4 = 5e-5 s, and the estimate counts those steps (at 25 km/h the rails' contact bound,
+    7e-5 s, holds)."""
+    from backend.physics.scenario import scenario_from_dict
+    from backend.simulations.cost import FLEXIBLE_STEP_S, run_estimate
+
+    sc = scenario_from_dict({"line": {"name": "zhou2023-yard"}, "track": {"model": "flexible"},
+                             "speed": {"constant_kmh": 25.0}})
+    fast = run_estimate(sc, (0.0, 150.0), cars=1, speed_kmh=25.0)
+    slow = run_estimate(sc, (0.0, 150.0), cars=1, speed_kmh=6.0)
+    assert f"of {FLEXIBLE_STEP_S:.3g} s" in fast.detail
+    assert "of 5e-05 s" in slow.detail
