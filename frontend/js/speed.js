@@ -176,25 +176,35 @@ function drawDecision() {
       box.append(el("p", { class: "decision unresolved", "data-state": s },
         el("span", { class: "pill", style: `background:${stateColor(s, 0)};color:#fff` }, s), " ",
         el("b", { class: "bad" }, "not resolved"), `: ${d.unresolved_reason || "no reason recorded"}`));
-      continue;
+    } else {
+      drawStateDecision(box, s, d, safe);
     }
-    const row = el("p", { class: "decision", "data-state": s },
-      el("span", { class: "pill", style: `background:${stateColor(s, 0)};color:#fff` }, s), " safe speed ",
-      el("b", { class: safe === null || safe === undefined ? "bad" : "ok" }, safe === null || safe === undefined ? "none of the tested speeds" : `${fmt(safe, 0)} km/h`),
-      d.governing_criterion ? ` · governing: ${CRITERIA_LABELS[d.governing_criterion] || d.governing_criterion}` : "",
-      d.governing_speed_kmh !== undefined && d.governing_speed_kmh !== null ? ` at ${fmt(d.governing_speed_kmh, 0)} km/h` : "",
-      d.value !== undefined && d.value !== null ? ` (${valueText(d.governing_criterion, d.value)} against ${valueText(d.governing_criterion, d.limit)}, margin ${fmtMargin(d.margin ?? 0)})` : "",
-      d.location ? el("span", { class: "note" }, ` — ${where(d.location)}`) : null);
-    box.append(row);
-    if (d.statement) box.append(el("p", { class: "note decision-statement", "data-state": s }, `Decision: ${d.statement}.`));
-    const jumps = contactJumps(s);
-    if (jumps.length) {
-      const j = jumps[0];
-      box.append(el("p", { class: "flag contact-warning", "data-state": s, role: "note" },
-        el("b", {}, "Contact model: "), `in ${s} the contact point jumps across the wheel from ${fmt(j.from_mm, 1)} to ${fmt(j.to_mm, 1)} mm`,
-        j.angle_from_rad !== undefined ? ` (contact angle ${fmt(j.angle_from_rad, 2)} → ${fmt(j.angle_to_rad, 2)} rad)` : "",
-        ` at y = ${fmt(j.y_mm, 1)} mm${jumps.length > 1 ? ` (${jumps.length} such jumps)` : ""}: a conformal wheel–rail pair that the single-point Hertz contact does not describe. This state's criteria depend on the contact table's step; its safe speed is not a finding.`));
-    }
+    drawContactWarning(box, s);
+  }
+}
+
+/** One state's decision: its safe speed, governing criterion and where, the statement. */
+function drawStateDecision(box, s, d, safe) {
+  const row = el("p", { class: "decision", "data-state": s },
+    el("span", { class: "pill", style: `background:${stateColor(s, 0)};color:#fff` }, s), " safe speed ",
+    el("b", { class: safe === null || safe === undefined ? "bad" : "ok" }, safe === null || safe === undefined ? "none of the tested speeds" : `${fmt(safe, 0)} km/h`),
+    d.governing_criterion ? ` · governing: ${CRITERIA_LABELS[d.governing_criterion] || d.governing_criterion}` : "",
+    d.governing_speed_kmh !== undefined && d.governing_speed_kmh !== null ? ` at ${fmt(d.governing_speed_kmh, 0)} km/h` : "",
+    d.value !== undefined && d.value !== null ? ` (${valueText(d.governing_criterion, d.value)} against ${valueText(d.governing_criterion, d.limit)}, margin ${fmtMargin(d.margin ?? 0)})` : "",
+    d.location ? el("span", { class: "note" }, ` — ${where(d.location)}`) : null);
+  box.append(row);
+  if (d.statement) box.append(el("p", { class: "note decision-statement", "data-state": s }, `Decision: ${d.statement}.`));
+}
+
+/** The warning under a state whose contact tables jump from tread to flange. */
+function drawContactWarning(box, s) {
+  const jumps = contactJumps(s);
+  if (jumps.length) {
+    const j = jumps[0];
+    box.append(el("p", { class: "flag contact-warning", "data-state": s, role: "note" },
+      el("b", {}, "Contact model: "), `in ${s} the contact point jumps across the wheel from ${fmt(j.from_mm, 1)} to ${fmt(j.to_mm, 1)} mm`,
+      j.angle_from_rad !== undefined ? ` (contact angle ${fmt(j.angle_from_rad, 2)} → ${fmt(j.angle_to_rad, 2)} rad)` : "",
+      ` at y = ${fmt(j.y_mm, 1)} mm${jumps.length > 1 ? ` (${jumps.length} such jumps)` : ""}: a conformal wheel–rail pair that the single-point Hertz contact does not describe. This state's criteria depend on the contact table's step; its safe speed is not a finding.`));
   }
 }
 
