@@ -91,7 +91,7 @@ def test_worn_wheel_on_worn_rail_lowers_q_over_p_against_new_wheel(worn_rail_see
     is within its limit and lower than with the new wheel on the worn rail — the larger
     rolling-radius difference of the worn pair helps curving. Ours (measured Car7422 wheel on the
     measured worn rail, 1 car, worst of seeds 0-9, dynamics model 5): 0.630 / 0.692 against
-    0.761 / 0.815 at 10 and 25 km/h. Seed by seed the pairs are not separated (seed 6: 0.623
+    0.761 / 0.815 at 10 and 25 km/h. Seed by seed the pairs are not separated (seed 6: 0.622
     against 0.603 at 10 km/h), and the worst of three seeds by less (seeds 0-2: 0.630 / 0.692
     against 0.756 / 0.739, and 0.016 apart at 25 km/h on other realisations), so the claim
     is taken as the decision takes it, on the worst of many seeds. Asserted: at least 0.05 lower at
