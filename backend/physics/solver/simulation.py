@@ -503,25 +503,23 @@ def simulate(
         # the choice is on the bounds (against the default cap): a caller's max_time_step_s caps the
         # step taken, not which treatment takes it
         explicit_dt = min(DEFAULT_MAX_STEP, 0.9 * stab["time_step_bound_s"])
-        if dt is not None:
-            creep_damping = "explicit" if dt <= stab["time_step_bound_s"] else "implicit"
-        elif explicit_dt * IMPLICIT_MIN_GAIN >= DEFAULT_MAX_STEP:
-            creep_damping = "explicit"
-        else:
-            # implicit only where its own bound lengthens the step by IMPLICIT_MIN_GAIN: on the flexible
-            # track the rails' contact modes bound both alike (7.9e-5 s on the yard), and there the
-            # explicit step is the cheaper one (the filter costs ≈ 13 % of a flexible step)
+        # a given step beyond the explicit bound needs the filter; a chosen one wants it only where
+        # its own bound lengthens the step by IMPLICIT_MIN_GAIN: on the flexible track the rails'
+        # contact modes bound both alike (7.9e-5 s on the yard), and there the explicit step is the
+        # cheaper one (the filter costs ≈ 13 % of a flexible step)
+        if dt is not None and dt > stab["time_step_bound_s"] or (
+                dt is None and explicit_dt * IMPLICIT_MIN_GAIN < DEFAULT_MAX_STEP):
             implicit = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping="implicit",
                                        rail_contact=_rail_contact(stab))
-            if min(IMPLICIT_MAX_STEP, 0.9 * implicit["time_step_bound_s"]) > IMPLICIT_MIN_GAIN * explicit_dt:
+            if dt is not None or min(IMPLICIT_MAX_STEP, 0.9 * implicit["time_step_bound_s"]) > \
+                    IMPLICIT_MIN_GAIN * explicit_dt:
                 creep_damping, stab = "implicit", implicit
             else:
                 creep_damping = "explicit"
+        else:
+            creep_damping = "explicit"
     else:
         stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping=creep_damping)
-    if dt is not None and creep_damping == "implicit" and scenario.solver.creep_damping == "auto":
-        stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping="implicit",
-                               rail_contact=_rail_contact(stab))
     if dt is None:
         # the implicit creep treatment keeps its validated cap; max_time_step_s lifts the explicit one
         cap = IMPLICIT_MAX_STEP if creep_damping == "implicit" else (
