@@ -21,11 +21,10 @@ run: $(STAMP)
 # left out here (about 25 minutes interpreted); run them with `make test-nojit NOJIT_TESTS=tests`.
 NOJIT_TESTS ?= tests/physics/contact tests/physics/track tests/physics/profiles
 
+# The suite in two lanes side by side (tests/run_lanes.py): tests/physics then the interpreted subset
+# (test-nojit's), and the rest (API, worker, end-to-end, browser). RAILWEAR_TEST_LANES=1: one after the other.
 test: $(STAMP) browser-deps lint
-	@set +e; $(BIN)/python -m pytest tests $(PYTEST_ARGS); rc=$$?; \
-	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests — the suite is missing" >&2; fi; \
-	exit $$rc
-	$(MAKE) --no-print-directory test-nojit
+	NOJIT_TESTS="$(NOJIT_TESTS)" $(BIN)/python tests/run_lanes.py $(PYTEST_ARGS)
 
 test-nojit: $(STAMP)
 	NUMBA_DISABLE_JIT=1 $(BIN)/python -m pytest $(NOJIT_TESTS) -q -p no:cacheprovider

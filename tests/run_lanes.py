@@ -1,0 +1,123 @@
+"""`make test`'s runner: the whole suite in two lanes side by side, one per core.
+
+    .venv/bin/python tests/run_lanes.py [PYTEST OPTIONS ...]
+
+* lane ``physics``: ``pytest tests/physics tests/e2e``, then the interpreted subset
+  (``NUMBA_DISABLE_JIT=1`` on ``NOJIT_TESTS``, the Makefile's ``test-nojit``);
+* lane ``service``: the rest of ``tests`` (API, worker, service, browser).
+
+Both lanes run on the embedded stack and, with the CI's URLs, on PostgreSQL + Redis. The physics
+tests are compute-bound in one process; the service tests wait on their worker and server
+processes much of the time; so on two cores the lanes take about the time of the longer one
+instead of their sum. The end-to-end tests (each starts ``railwear run``) go with the physics,
+which balances the lanes (measured on two cores: physics 183 s and interpreted 268 s, against
+808 s for everything else with the end-to-end tests). The lanes share nothing but the numba cache (numba writes its entries
+by atomic rename) and ``test-artifacts/``; each PostgreSQL database a test session uses has a
+name of its own.
+
+Each lane's output goes to ``test-artifacts/lanes/<lane>.log`` and is printed whole when the lane
+ends. The options given are passed to every pytest run of both lanes (options, not paths: a
+path would run in both). ``RAILWEAR_TEST_LANES=1`` runs the lanes one after the other (a
+one-core machine, or to read the output as it comes). Exit status: 0 when every run passed;
+otherwise the first failing run's status (5, "no tests collected", counts as a failure only
+when no run of the suite collected any test).
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+NO_TESTS = 5
+
+
+def _pytest(*args: str) -> list[str]:
+    return [sys.executable, "-m", "pytest", *args]
+
+
+def lanes(options: list[str]) -> dict[str, list[tuple[list[str], dict[str, str]]]]:
+    nojit = shlex.split(os.environ.get("NOJIT_TESTS", "tests/physics/contact tests/physics/track tests/physics/profiles"))
+    return {
+        "physics": [(_pytest("tests/physics", "tests/e2e", *options), {}),
+                    (_pytest(*nojit, "-q", "-p", "no:cacheprovider", *options), {"NUMBA_DISABLE_JIT": "1"})],
+        "service": [(_pytest("tests", "--ignore=tests/physics", "--ignore=tests/e2e", "-p", "no:cacheprovider",
+                             *options), {})],
+    }
+
+
+def _run_lane(name: str, runs, log_dir: Path, parallel: bool) -> subprocess.Popen | list[int]:
+    """Start the lane (a shell chaining its runs, each status echoed to the log) or, sequentially,
+    run it in the foreground; returns the process, or the statuses of its runs."""
+    log = log_dir / f"{name}.log"
+    if not parallel:
+        codes = []
+        for cmd, env in runs:
+            print(f"lanes: {name}: {shlex.join(cmd)}", flush=True)
+            codes.append(subprocess.call(cmd, cwd=ROOT, env={**os.environ, **env}))
+        return codes
+    script = []
+    for cmd, env in runs:
+        prefix = " ".join(f"{k}={shlex.quote(v)}" for k, v in env.items())
+        script.append(f"echo {shlex.quote('lanes: ' + name + ': ' + shlex.join(cmd))}; "
+                      f"{prefix} {shlex.join(cmd)}; echo \"lanes-status $?\"")
+    out = open(log, "w")
+    return subprocess.Popen(["bash", "-c", "; ".join(script)], cwd=ROOT, stdout=out, stderr=subprocess.STDOUT)
+
+
+def _statuses(log: Path) -> list[int]:
+    return [int(line.split()[1]) for line in log.read_text(errors="replace").splitlines()
+            if line.startswith("lanes-status ")]
+
+
+def verdict(codes: list[int]) -> int:
+    failing = [c for c in codes if c not in (0, NO_TESTS)]
+    if failing:
+        return failing[0]
+    if codes and all(c == NO_TESTS for c in codes):
+        print("make test: pytest collected no tests — the suite is missing", file=sys.stderr)
+        return NO_TESTS
+    return 0
+
+
+def main(argv: list[str]) -> int:
+    log_dir = ROOT / "test-artifacts" / "lanes"
+    log_dir.mkdir(parents=True, exist_ok=True)
+    parallel = os.environ.get("RAILWEAR_TEST_LANES", "2") != "1"
+    plan = lanes(argv)
+    codes: list[int] = []
+    started = time.monotonic()
+    if not parallel:
+        for name, runs in plan.items():
+            result = _run_lane(name, runs, log_dir, False)
+            assert isinstance(result, list)
+            codes += result
+        return verdict(codes)
+    procs = {name: _run_lane(name, runs, log_dir, True) for name, runs in plan.items()}
+    print(f"lanes: {', '.join(procs)} running side by side; logs in {log_dir.relative_to(ROOT)}/", flush=True)
+    pending = dict(procs)
+    while pending:
+        for name, proc in list(pending.items()):
+            assert isinstance(proc, subprocess.Popen)
+            if proc.poll() is None:
+                continue
+            del pending[name]
+            log = log_dir / f"{name}.log"
+            lane_codes = _statuses(log)
+            if proc.returncode != 0 or len(lane_codes) != len(plan[name]):
+                lane_codes.append(proc.returncode or 1)  # the lane's shell itself failed or was killed
+            codes += lane_codes
+            print(f"\n===== lane {name}: runs ended {lane_codes} after {time.monotonic() - started:.0f} s =====",
+                  flush=True)
+            sys.stdout.write(log.read_text(errors="replace"))
+            sys.stdout.flush()
+        time.sleep(1.0)
+    return verdict(codes)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
