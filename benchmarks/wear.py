@@ -1,16 +1,19 @@
-"""Benchmark: wall time of the 90 000 km wear prediction of one car on the main-line example.
+"""Benchmark: wall time of the 90 000 km wear prediction of one car on a wear example.
 
-    .venv/bin/python benchmarks/wear.py [--to-km 90000] [--step-km 10000] [--depth-step-mm 0.1]
+    .venv/bin/python benchmarks/wear.py [--example examples/lim-metro-line.toml] [--to-km 90000]
+                                        [--step-km 10000] [--depth-step-mm 0.1] [--integrator euler]
                                         [--workers N] [--one-direction] [--quick]
 
 Prints (no assertions; figures are noisy when the machine is shared):
 
-* the full prediction with the dynamics engine: the example's wear command
-  (``examples/ding2022-line.toml``, one car shuttling on the line, so every curve and the
-  straights both ways: 16 load cases; 150 trains a day, 400 vehicle-km a day), the CLI's default
-  step control (≤ 10 000 km and ≤ 0.1 mm of depth per step), load cases in ``--workers``
-  processes (default one per CPU): wall time, mileage steps, simulations run, time per
-  load-case evaluation, their outcomes. ``--one-direction``: the 8 load cases one way (a car
+* the full prediction with the dynamics engine: the example's wear command with the traffic,
+  directions and friction shares of its ``[wear]`` table (default ``examples/lim-metro-line.toml``,
+  the LIM metro line's load collective: 20 load cases, 10 a way, the car shuttling;
+  ``examples/ding2022-line.toml``: Ding2022's main line, 16 load cases), the CLI's default step
+  control (≤ 10 000 km and ≤ 0.1 mm of depth per step), load cases in ``--workers`` processes
+  (default one per CPU): wall time, mileage steps, simulations run, time per load-case
+  evaluation, their outcomes, and Sd of every wheel at each report mileage (30 000 / 60 000 /
+  90 000 km within the horizon). ``--one-direction``: every load case one way only (a car
   that always runs the same way round, as on a loop line: the wheels of one side hollow);
 * how the wall time scales with the number of load cases (1, 2, 4, all; one mileage step);
 * the accumulation alone (``compute_load_case_wear`` on a 10 000-sample, 8-wheel,
@@ -58,7 +61,10 @@ def _steps(seconds: list[float]) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--example", default=str(ROOT / "examples" / "lim-metro-line.toml"),
+                    help="wear example (a scenario with a [wear] table)")
     ap.add_argument("--to-km", type=float, default=90000.0)
+    ap.add_argument("--integrator", choices=("euler", "heun"), default="euler")
     ap.add_argument("--step-km", type=float, default=10000.0)
     ap.add_argument("--depth-step-mm", type=float, default=0.1, help="0 = fixed steps of --step-km")
     ap.add_argument("--workers", type=int, default=0, help="load-case processes (0: one per available CPU)")
@@ -78,12 +84,16 @@ def main(argv=None) -> int:
     workers = args.workers if args.workers > 0 else available_cpus()
     print(f"cpus visible: {os.cpu_count()}, available: {available_cpus()}, load average {os.getloadavg()[0]:.2f} "
           f"(figures are noisy on a shared machine)")
-    scenario, table = _read(str(ROOT / "examples" / "ding2022-line.toml"))
-    # the example command's traffic (docs/studies/ding2022.md): the rails wear too and share the step control
-    setup = forecast_setup(scenario, table, traffic={"trains_per_day": 150.0, "vehicle_km_per_day": 400.0},
-                           both_directions=not args.one_direction, to_km=args.to_km,
-                           step_km=args.step_km, depth_step_mm=args.depth_step_mm)
+    scenario, table = _read(args.example)
+    if not table:
+        ap.error(f"{args.example}: no [wear] table (a wear example names its load cases and traffic there)")
+    # the example's own traffic: the rails wear too and share the step control
+    setup = forecast_setup(scenario, table, both_directions=False if args.one_direction else None,
+                           to_km=args.to_km, step_km=args.step_km, depth_step_mm=args.depth_step_mm,
+                           integrator=args.integrator)
     mix = setup.mix
+    print(f"example {Path(args.example).name}: {len(mix.load_cases)} load cases, "
+          f"{mix.trains_per_day:g} trains and {mix.vehicle_km_per_day} vehicle-km a day")
     wheel = setup.initial.wheels[(1, "left")]
     rail = setup.initial.rails[(mix.load_cases[0].site, "left")]
 
@@ -178,6 +188,13 @@ def main(argv=None) -> int:
             m = p.wheel_measures[key][-1]
             print(f"  axle {key[0]} {key[1]:5s}: Sd {m['flange_thickness'] * 1e3:.2f} Sh {m['flange_height'] * 1e3:.2f} "
                   f"qR {m['qr'] * 1e3:.2f} D {m['diameter'] * 1e3:.2f} mm")
+        kms = np.asarray(p.km)
+        at = [k for k in setup.options.reports if k <= loop.km + 1e-6]
+        print("  Sd [mm] at " + ", ".join(f"{k:.0f}" for k in [0.0, *at]) + " km:")
+        for key in sorted(p.wheel_measures):
+            sd_k = p.measure_series(key, "flange_thickness")
+            print(f"    axle {key[0]} {key[1]:5s}: " + " ".join(
+                f"{sd_k[int(np.argmin(np.abs(kms - k)))] * 1e3:.3f}" for k in [0.0, *at]))
     return 0
 
 
