@@ -24,16 +24,21 @@ Prints (no assertions; figures are noisy when the machine is shared):
   of the forecast (flat: a step does not replay the ones before it) and the size of a state.
 
 The full prediction also prints the wall time of its first and last mileage steps (the loop
-stored and resumed before each, as in the service).
+stored and resumed before each, as in the service). The reference kernel of
+benchmarks/dynamics.py is timed at the start and after the prediction, so a figure can be compared
+with one taken on a faster or slower day.
 
-Target (issue 8): ≤ 3 min for the 90 000 km prediction of one car on 2 cores.
+Target (issues 8 and 23): ≤ 3 min for the 90 000 km prediction of one car on 2 cores, on the real
+line's collective.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import os
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -49,6 +54,16 @@ def _state(mix, wheel, rail):
 
     return WearState({(a, s): wheel for a in (1, 2, 3, 4) for s in ("left", "right")},
                      {(c.site, s): rail for c in mix.load_cases for s in ("left", "right")})
+
+
+def _reference_us() -> float:
+    """One unit of benchmarks/dynamics.py's reference kernel [µs], median of its repeats, timed now:
+    the machine's speed beside the figures of this run."""
+    spec = importlib.util.spec_from_file_location("bench_dynamics", ROOT / "benchmarks" / "dynamics.py")
+    assert spec and spec.loader
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return statistics.median(mod.reference_us())
 
 
 def _steps(seconds: list[float]) -> str:
@@ -83,7 +98,7 @@ def main(argv=None) -> int:
 
     workers = args.workers if args.workers > 0 else available_cpus()
     print(f"cpus visible: {os.cpu_count()}, available: {available_cpus()}, load average {os.getloadavg()[0]:.2f} "
-          f"(figures are noisy on a shared machine)")
+          f"(figures are noisy on a shared machine); reference kernel {_reference_us():.3f} µs")
     scenario, table = _read(args.example)
     if not table:
         ap.error(f"{args.example}: no [wear] table (a wear example names its load cases and traffic there)")
@@ -174,6 +189,7 @@ def main(argv=None) -> int:
         finally:
             f.close()
         wall = time.perf_counter() - t
+        print(f"reference kernel after the prediction {_reference_us():.3f} µs, load average {os.getloadavg()[0]:.2f}")
         p = loop.result()
         sd = p.measure_series((1, "left"), "flange_thickness")
         sd_r = p.measure_series((1, "right"), "flange_thickness")
