@@ -10,10 +10,12 @@ Both lanes run on the embedded stack and, with the CI's URLs, on PostgreSQL + Re
 tests are compute-bound in one process; the service tests wait on their worker and server
 processes much of the time; so on two cores the lanes take about the time of the longer one
 instead of their sum. The end-to-end tests (each starts ``railwear run``) go with the physics,
-which balances the lanes (measured on two cores: physics 183 s and interpreted 268 s, against
-808 s for everything else with the end-to-end tests). The lanes share nothing but the numba cache (numba writes its entries
-by atomic rename) and ``test-artifacts/``; each PostgreSQL database a test session uses has a
-name of its own.
+which balances the lanes. Measured on two cores: with a warm numba cache and the end-to-end tests
+in the other lane, physics 183 s and interpreted 268 s against 808 s for the rest; on a fresh
+clone, which compiles the kernels, physics and end-to-end 763 s and interpreted 305 s against
+834 s. The lanes share nothing but the numba cache
+(numba writes each entry to a temporary file and renames it into place) and ``test-artifacts/``;
+each PostgreSQL database a test session uses has a name of its own.
 
 Each lane's output goes to ``test-artifacts/lanes/<lane>.log`` and is printed whole when the lane
 ends. The options given are passed to every pytest run of both lanes (options, not paths: a
