@@ -21,8 +21,8 @@ run: $(STAMP)
 # left out here (about 25 minutes interpreted); run them with `make test-nojit NOJIT_TESTS=tests`.
 NOJIT_TESTS ?= tests/physics/contact tests/physics/track tests/physics/profiles
 
-# The suite in two lanes side by side (tests/run_lanes.py): tests/physics then the interpreted subset
-# (test-nojit's), and the rest (API, worker, end-to-end, browser). RAILWEAR_TEST_LANES=1: one after the other.
+# The suite in two lanes side by side (tests/run_lanes.py): tests/physics and tests/e2e, then the interpreted
+# subset (test-nojit's); and the rest (API, worker, service, browser). RAILWEAR_TEST_LANES=1: one after the other.
 test: $(STAMP) browser-deps lint
 	NOJIT_TESTS="$(NOJIT_TESTS)" $(BIN)/python tests/run_lanes.py $(PYTEST_ARGS)
 

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import importlib.util
 import os
 import statistics
@@ -56,14 +57,19 @@ def _state(mix, wheel, rail):
                      {(c.site, s): rail for c in mix.load_cases for s in ("left", "right")})
 
 
-def _reference_us() -> float:
-    """One unit of benchmarks/dynamics.py's reference kernel [µs], median of its repeats, timed now:
-    the machine's speed beside the figures of this run."""
+@functools.cache
+def _dynamics_benchmark():
     spec = importlib.util.spec_from_file_location("bench_dynamics", ROOT / "benchmarks" / "dynamics.py")
     assert spec and spec.loader
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    return statistics.median(mod.reference_us())
+    return mod
+
+
+def _reference_us() -> float:
+    """One unit of benchmarks/dynamics.py's reference kernel [µs], median of its repeats, timed now:
+    the machine's speed beside the figures of this run."""
+    return statistics.median(_dynamics_benchmark().reference_us())
 
 
 def _steps(seconds: list[float]) -> str:
@@ -93,7 +99,7 @@ def main(argv=None) -> int:
     from backend.physics.scenario import read_scenario_file as _read
     from backend.physics.wear.forecast import forecast_setup, sub_mix
     from backend.physics.wear.loadcase import ContactSeries, compute_load_case_wear
-    from backend.physics.wear.mileage import LoadCaseError, MileageLoop, WearRangeError
+    from backend.physics.wear.mileage import LoadCaseError, MileageLoop, WearRangeError, wheel_name
     from backend.physics.wear.simulation import available_cpus, simulation_load_case_function
 
     workers = args.workers if args.workers > 0 else available_cpus()
@@ -204,13 +210,12 @@ def main(argv=None) -> int:
             m = p.wheel_measures[key][-1]
             print(f"  axle {key[0]} {key[1]:5s}: Sd {m['flange_thickness'] * 1e3:.2f} Sh {m['flange_height'] * 1e3:.2f} "
                   f"qR {m['qr'] * 1e3:.2f} D {m['diameter'] * 1e3:.2f} mm")
-        kms = np.asarray(p.km)
-        at = [k for k in setup.options.reports if k <= loop.km + 1e-6]
-        print("  Sd [mm] at " + ", ".join(f"{k:.0f}" for k in [0.0, *at]) + " km:")
+        reports = p.to_dict()["reports"]
+        print("  Sd [mm] at " + ", ".join(f"{k:.0f}" for k in [0.0, *(r["mileage_km"] for r in reports)]) + " km:")
         for key in sorted(p.wheel_measures):
-            sd_k = p.measure_series(key, "flange_thickness")
-            print(f"    axle {key[0]} {key[1]:5s}: " + " ".join(
-                f"{sd_k[int(np.argmin(np.abs(kms - k)))] * 1e3:.3f}" for k in [0.0, *at]))
+            new_sd = p.measure_series(key, "flange_thickness")[0] * 1e3
+            print(f"    axle {key[0]} {key[1]:5s}: {new_sd:.3f} " + " ".join(
+                f"{r['wheels'][wheel_name(key)]['flange_thickness_mm']:.3f}" for r in reports))
     return 0
 
 

@@ -13,9 +13,9 @@ instead of their sum. The end-to-end tests (each starts ``railwear run``) go wit
 which balances the lanes. Measured on two cores: with a warm numba cache and the end-to-end tests
 in the other lane, physics 183 s and interpreted 268 s against 808 s for the rest; on a fresh
 clone, which compiles the kernels, physics and end-to-end 763 s and interpreted 305 s against
-834 s. The lanes share nothing but the numba cache
-(numba writes each entry to a temporary file and renames it into place) and ``test-artifacts/``;
-each PostgreSQL database a test session uses has a name of its own.
+834 s. The lanes share nothing but the numba cache (numba writes each entry to a temporary file
+and renames it into place) and ``test-artifacts/``; each PostgreSQL database a test session uses
+has a name of its own.
 
 Each lane's output goes to ``test-artifacts/lanes/<lane>.log`` and is printed whole when the lane
 ends. The options given are passed to every pytest run of both lanes (options, not paths: a
@@ -27,10 +27,12 @@ when no run of the suite collected any test).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shlex
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -52,28 +54,15 @@ def lanes(options: list[str]) -> dict[str, list[tuple[list[str], dict[str, str]]
     }
 
 
-def _run_lane(name: str, runs, log_dir: Path, parallel: bool) -> subprocess.Popen | list[int]:
-    """Start the lane (a shell chaining its runs, each status echoed to the log) or, sequentially,
-    run it in the foreground; returns the process, or the statuses of its runs."""
-    log = log_dir / f"{name}.log"
-    if not parallel:
-        codes = []
+def _run_lane(name: str, runs, log: Path | None) -> list[int]:
+    """Run the lane's runs one after the other, their output to ``log`` (None: to this terminal);
+    the status of each run."""
+    codes = []
+    with open(log, "w") if log is not None else contextlib.nullcontext() as out:
         for cmd, env in runs:
-            print(f"lanes: {name}: {shlex.join(cmd)}", flush=True)
-            codes.append(subprocess.call(cmd, cwd=ROOT, env={**os.environ, **env}))
-        return codes
-    script = []
-    for cmd, env in runs:
-        prefix = " ".join(f"{k}={shlex.quote(v)}" for k, v in env.items())
-        script.append(f"echo {shlex.quote('lanes: ' + name + ': ' + shlex.join(cmd))}; "
-                      f"{prefix} {shlex.join(cmd)}; echo \"lanes-status $?\"")
-    out = open(log, "w")
-    return subprocess.Popen(["bash", "-c", "; ".join(script)], cwd=ROOT, stdout=out, stderr=subprocess.STDOUT)
-
-
-def _statuses(log: Path) -> list[int]:
-    return [int(line.split()[1]) for line in log.read_text(errors="replace").splitlines()
-            if line.startswith("lanes-status ")]
+            print(f"lanes: {name}: {shlex.join(cmd)}", file=out or sys.stdout, flush=True)
+            codes.append(subprocess.call(cmd, cwd=ROOT, env={**os.environ, **env}, stdout=out, stderr=out))
+    return codes
 
 
 def verdict(codes: list[int]) -> int:
@@ -87,37 +76,35 @@ def verdict(codes: list[int]) -> int:
 
 
 def main(argv: list[str]) -> int:
+    plan = lanes(argv)
+    if os.environ.get("RAILWEAR_TEST_LANES", "2") == "1":
+        return verdict([c for name, runs in plan.items() for c in _run_lane(name, runs, None)])
     log_dir = ROOT / "test-artifacts" / "lanes"
     log_dir.mkdir(parents=True, exist_ok=True)
-    parallel = os.environ.get("RAILWEAR_TEST_LANES", "2") != "1"
-    plan = lanes(argv)
-    codes: list[int] = []
+    print(f"lanes: {', '.join(plan)} running side by side; logs in {log_dir.relative_to(ROOT)}/", flush=True)
     started = time.monotonic()
-    if not parallel:
-        for name, runs in plan.items():
-            result = _run_lane(name, runs, log_dir, False)
-            assert isinstance(result, list)
-            codes += result
-        return verdict(codes)
-    procs = {name: _run_lane(name, runs, log_dir, True) for name, runs in plan.items()}
-    print(f"lanes: {', '.join(procs)} running side by side; logs in {log_dir.relative_to(ROOT)}/", flush=True)
-    pending = dict(procs)
-    while pending:
-        for name, proc in list(pending.items()):
-            assert isinstance(proc, subprocess.Popen)
-            if proc.poll() is None:
-                continue
-            del pending[name]
-            log = log_dir / f"{name}.log"
-            lane_codes = _statuses(log)
-            if proc.returncode != 0 or len(lane_codes) != len(plan[name]):
-                lane_codes.append(proc.returncode or 1)  # the lane's shell itself failed or was killed
-            codes += lane_codes
+    codes: list[int] = []
+    printing = threading.Lock()
+
+    def lane(name: str, runs) -> None:
+        log = log_dir / f"{name}.log"
+        try:
+            lane_codes = _run_lane(name, runs, log)
+        except OSError as exc:  # the log or a run could not be started
+            print(f"lanes: {name}: {exc}", file=sys.stderr)
+            lane_codes = [1]
+        with printing:
+            codes.extend(lane_codes)
             print(f"\n===== lane {name}: runs ended {lane_codes} after {time.monotonic() - started:.0f} s =====",
                   flush=True)
-            sys.stdout.write(log.read_text(errors="replace"))
+            sys.stdout.write(log.read_text(errors="replace") if log.exists() else "")
             sys.stdout.flush()
-        time.sleep(1.0)
+
+    threads = [threading.Thread(target=lane, args=item) for item in plan.items()]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
     return verdict(codes)
 
 
