@@ -1453,15 +1453,45 @@ def _stable_argsort(d, m):
     return order
 
 
+# The kernel works in the side's local frame (y and ψ times +1 on the right, −1 on the left) and
+# each node of a table is searched on its own, so a wheel on a rail gives the same raw table on
+# either side of a wheelset, mirrored in y and ψ: a wheel running a section one way is on the
+# left rail and the other way on the right. Raw tables are kept by (prepared wheel, prepared
+# rail, local frame, local grid, ψ), on the local grid in ascending order, for the other side and
+# the other direction to reuse.
+_RAW_TABLES: OrderedDict = OrderedDict()
+_RAW_TABLES_BYTES = 64 * 2**20
+_raw_tables_bytes = [0]
+
+
 def _raw_wheel_table(track, side, ys, psi, max_points, window, prominence):
     sd = track._sides[side]
     s = 1.0 if side == "right" else -1.0
-    res = np.zeros((ys.size, max_points * NFIELD))
-    nres = np.zeros(ys.size, dtype=np.int64)
-    _wheel_table_kernel(s * ys, s * psi, sd.wheel.lateral, sd.wheel.height, sd.wheel.curvature, sd.rail.lateral,
-                        sd.rail.height, sd.rail.angle, sd.rail.curvature, sd.geo, max_points, window, prominence,
-                        res, nres)
-    raw = res.reshape(ys.size, max_points, NFIELD)
+    local = s * np.asarray(ys, dtype=np.float64)
+    flip = local.size > 1 and local[0] > local[-1]
+    grid = np.ascontiguousarray(local[::-1] if flip else local) + 0.0  # −0.0 → 0.0: one key per grid
+    key = (id(sd.wheel), id(sd.rail), sd.geo.tobytes(), grid.tobytes(), float(s * psi), int(max_points),
+           float(window), float(prominence))
+    hit = _RAW_TABLES.get(key)
+    # the entry holds its prepared profiles, so their ids stay theirs while it is kept
+    if hit is not None and hit[0] is sd.wheel and hit[1] is sd.rail:
+        _RAW_TABLES.move_to_end(key)
+        res, nres = hit[2], hit[3]
+    else:
+        res = np.zeros((grid.size, max_points * NFIELD))
+        nres = np.zeros(grid.size, dtype=np.int64)
+        _wheel_table_kernel(grid, s * psi, sd.wheel.lateral, sd.wheel.height, sd.wheel.curvature, sd.rail.lateral,
+                            sd.rail.height, sd.rail.angle, sd.rail.curvature, sd.geo, max_points, window, prominence,
+                            res, nres)
+        _RAW_TABLES[key] = (sd.wheel, sd.rail, res, nres)
+        _raw_tables_bytes[0] += res.nbytes + nres.nbytes
+        while _raw_tables_bytes[0] > _RAW_TABLES_BYTES and len(_RAW_TABLES) > 1:
+            _w, _r, r_old, n_old = _RAW_TABLES.popitem(last=False)[1]
+            _raw_tables_bytes[0] -= r_old.nbytes + n_old.nbytes
+    raw = res.reshape(grid.size, max_points, NFIELD).copy()
+    nres = nres.copy()
+    if flip:
+        raw, nres = raw[::-1].copy(), nres[::-1].copy()
     if s < 0:
         raw[:, :, F_Y_TRACK] *= -1.0
     return raw, nres

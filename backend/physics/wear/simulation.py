@@ -41,8 +41,11 @@ own side. Canonical wheel and rail frames do not depend on the side, so the prof
 unchanged.
 
 Parallel load cases: ``workers > 1`` runs the load cases of one evaluation in that many
-forked processes (the CLI's ``--workers``); each case is independent, so the result is the
-same as the serial one. Inside a Celery prefork worker (daemonic processes cannot fork
+forked processes (the CLI's ``--workers``), one task per rail site: a site's cases (both
+directions, every friction state) run on the same profiles, so they share their contact
+tables (``contact.geometry._raw_wheel_table``). Each case is independent, so the result is
+the same as the serial one, which runs the cases site by site too. Inside a Celery prefork
+worker (daemonic processes cannot fork
 children) leave ``workers=1``: the service fans load cases out as tasks instead.
 """
 
@@ -50,7 +53,7 @@ from __future__ import annotations
 
 import multiprocessing
 import weakref
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
@@ -63,7 +66,7 @@ from backend.physics.scenario import FrictionSpec
 
 from .laws import DEFAULT_WEAR_LAW
 from .loadcase import DEFAULT_DISTRIBUTION, ContactSeries, LoadCaseWear, compute_load_case_wear
-from .mileage import LoadCase, LoadCaseProfileError, OperatingMix, WearState
+from .mileage import LoadCase, LoadCaseProfileError, OperatingMix, OperatingMixError, WearState
 
 CHANNEL_MAP = {
     "normal_force": "contact_normal_force",
@@ -266,20 +269,41 @@ def _expected_run_time(case: LoadCase) -> float:
     return length / ((case.speed_kmh or 50.0) / 3.6)
 
 
-def _case_wear_in_worker(args):
-    lc, res = _case_wear(*args)
-    return lc, RunInfo(res.outcome, dict(res.summary))
+def _site_cases_in_worker(cases_args):
+    """The load cases of one site in turn (their contact tables are built once: the same profiles,
+    and the other direction on the other side's mirrored tables); a case that fails ends the
+    group with its error in its place."""
+    out = []
+    for args in cases_args:
+        try:
+            lc, res = _case_wear(*args)
+        except ValueError as exc:
+            out.append(exc)
+            break
+        out.append((lc, RunInfo(res.outcome, dict(res.summary))))
+    return out
+
+
+def _by_site(cases: Sequence[LoadCase]) -> list[list[LoadCase]]:
+    """The load cases grouped by site, longest group (simulated time) first, each group in the
+    mix's order."""
+    groups: dict[str, list[LoadCase]] = {}
+    for case in cases:
+        groups.setdefault(case.site, []).append(case)
+    return sorted(groups.values(), key=lambda g: sum(_expected_run_time(c) for c in g), reverse=True)
 
 
 class SimulatedLoadCaseWear:
     """``load_case_wear(state) -> {load case name: LoadCaseWear}``; ``close()`` ends its process pool."""
 
-    def __init__(self, evaluate: Callable[[WearState], dict[str, LoadCaseWear]], close: Callable[[], None]) -> None:
+    def __init__(self, evaluate: Callable[[WearState, Sequence[str] | None], dict[str, LoadCaseWear]],
+                 close: Callable[[], None]) -> None:
         self._evaluate = evaluate
         self.close = close
 
-    def __call__(self, state: WearState) -> dict[str, LoadCaseWear]:
-        return self._evaluate(state)
+    def __call__(self, state: WearState, cases: Sequence[str] | None = None) -> dict[str, LoadCaseWear]:
+        """The wear of every load case, or of ``cases`` only (names of the mix's), on ``state``."""
+        return self._evaluate(state, cases)
 
 
 def simulation_load_case_function(scenario, mix: OperatingMix, *, law: str = DEFAULT_WEAR_LAW,
@@ -334,10 +358,19 @@ def simulation_load_case_function(scenario, mix: OperatingMix, *, law: str = DEF
         return (scenario, case, state.wheels, site_rails, n_axles, cars, irregularity, simulate_fn, options,
                 skip_start_m)
 
-    def load_case_wear(state: WearState) -> dict[str, LoadCaseWear]:
-        out = {}
+    def load_case_wear(state: WearState, names: Sequence[str] | None = None) -> dict[str, LoadCaseWear]:
+        out: dict[str, LoadCaseWear] = {}
+        if names is None:
+            todo = list(mix.load_cases)
+        else:
+            unknown = sorted(set(names) - {c.name for c in mix.load_cases})
+            if unknown:
+                raise OperatingMixError(f"load cases {unknown} are not in the operating mix")
+            todo = [c for c in mix.load_cases if c.name in set(names)]
+        if not todo:
+            return out
         if workers == 1:
-            for case in mix.load_cases:
+            for case in (c for group in _by_site(todo) for c in group):
                 try:
                     lc, res = _case_wear(*_args(state, case))
                 except ValueError as exc:
@@ -345,22 +378,32 @@ def simulation_load_case_function(scenario, mix: OperatingMix, *, law: str = DEF
                 if on_run is not None:
                     on_run(case, res)
                 out[case.name] = lc
-            return out
+            return {c.name: out[c.name] for c in todo}  # the mix's order
         if "executor" not in pool:
             ex = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"))
             pool["executor"] = ex
             pool["finalizer"] = weakref.finalize(load_case_wear, ex.shutdown, wait=False, cancel_futures=True)
-        # longest runs first (simulated time ≈ range / speed), so no worker is left with a long
-        # case at the end of an evaluation; the result keeps the mix's order
-        futures = {case.name: pool["executor"].submit(_case_wear_in_worker, _args(state, case))
-                   for case in sorted(mix.load_cases, key=_expected_run_time, reverse=True)}
-        for case in mix.load_cases:
+        # one task per site (its cases share their contact tables), the longest first (simulated
+        # time ≈ range / speed), so no worker is left with a long group at the end of an
+        # evaluation; the result keeps the mix's order
+        futures, where = [], {}
+        for group in _by_site(todo):
+            futures.append(pool["executor"].submit(_site_cases_in_worker, [_args(state, c) for c in group]))
+            where.update({c.name: (len(futures) - 1, i) for i, c in enumerate(group)})
+        done: dict[int, list] = {}
+        for case in todo:
+            g, i = where[case.name]
             try:
-                lc, info = futures[case.name].result()
+                if g not in done:
+                    done[g] = futures[g].result()
+                got = done[g][i]
+                if isinstance(got, ValueError):
+                    raise got
             except ValueError as exc:
-                for fut in futures.values():
+                for fut in futures:
                     fut.cancel()
                 raise _failed(case, exc) from exc
+            lc, info = got
             if on_run is not None:
                 on_run(case, info)
             out[case.name] = lc

@@ -386,3 +386,34 @@ def test_equilibrium_roll_both_wheels_touch(rigid_table):
         t.left[idx, k_l, F_RADIUS] + t.left[idx, k_l, F_Z_TRACK])
     assert np.allclose(t.roll[sel], -lift[sel] / lever[sel], rtol=0.02)
     assert np.all(t.roll[t.y > 1e-3] < 0)
+
+
+def test_a_kept_raw_table_is_the_mirrored_search_to_the_bit(track_s1002_60e1):
+    """The raw per-wheel tables are kept by (wheel, rail, local frame, grid, ψ) and the left side
+    at (y, ψ) is served from the right side's search at (−y, −ψ): the same wheel on the same rail
+    in the other direction of travel. Each node is searched on its own, so the kept table equals
+    a fresh search of that side exactly, and the mirrored call adds no entry."""
+    from backend.physics.contact import geometry as G
+
+    tr = track_s1002_60e1
+    ys = _shift_grid(0.015, SHIFT_STEP)
+    fresh = {}
+    for side in ("left", "right"):
+        for psi in (0.0, 0.012):
+            G._RAW_TABLES.clear()
+            G._raw_tables_bytes[0] = 0
+            fresh[side, psi] = G._raw_wheel_table(tr, side, ys, psi, 3, 2e-3, 1e-7)
+    G._RAW_TABLES.clear()
+    G._raw_tables_bytes[0] = 0
+    G._raw_wheel_table(tr, "right", ys, -0.012, 3, 2e-3, 1e-7)
+    assert len(G._RAW_TABLES) == 1
+    raw, n = G._raw_wheel_table(tr, "left", ys, 0.012, 3, 2e-3, 1e-7)
+    assert len(G._RAW_TABLES) == 1  # served from the right side's search at −ψ
+    np.testing.assert_array_equal(raw, fresh["left", 0.012][0])
+    np.testing.assert_array_equal(n, fresh["left", 0.012][1])
+    assert n.sum() > ys.size  # more than one point per node somewhere: not a trivial table
+    for side in ("left", "right"):
+        raw, n = G._raw_wheel_table(tr, side, ys, 0.0, 3, 2e-3, 1e-7)
+        np.testing.assert_array_equal(raw, fresh[side, 0.0][0])
+        raw[...] = np.nan  # the caller's copy: the kept table is not changed through it
+    np.testing.assert_array_equal(G._raw_wheel_table(tr, "left", ys, 0.0, 3, 2e-3, 1e-7)[0], fresh["left", 0.0][0])

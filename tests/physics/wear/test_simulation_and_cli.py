@@ -8,7 +8,14 @@ import pytest
 
 from backend.cli import main
 from backend.physics.wear.linemix import mix_from_config, mix_from_line
-from backend.physics.wear.mileage import LoadCase, OperatingMix, Route, WearState, predict_wear
+from backend.physics.wear.mileage import (
+    LoadCase,
+    OperatingMix,
+    OperatingMixError,
+    Route,
+    WearState,
+    predict_wear,
+)
 from backend.physics.wear.simulation import (
     SimulationChannelError,
     series_from_channels,
@@ -367,8 +374,10 @@ def test_cli_wear_integrator_heun(tmp_path, capsys):
 
 
 def test_parallel_load_cases_equal_serial(s1002, rail60):
-    """``workers=2`` runs the load cases in forked processes: the same wear as the serial run
-    (each case is independent), and ``on_run`` gets each case's outcome."""
+    """``workers=2`` runs the load cases in forked processes, the cases of a site in one of them
+    (here both directions of the yard: the reverse run on the forward run's mirrored contact
+    tables): the same wear as the serial run (each case is independent), and ``on_run`` gets each
+    case's outcome. Given ``cases``, only those run."""
     from backend.physics.scenario import scenario_from_dict
 
     sc = scenario_from_dict({"line": {"name": "zhou2023-yard", "start_chainage_m": 25.0, "end_chainage_m": 55.0},
@@ -383,9 +392,15 @@ def test_parallel_load_cases_equal_serial(s1002, rail60):
                                         on_run=lambda case, res: seen.append((case.name, res.outcome.status)))
     try:
         out = par(state)
+        only = par(state, cases=["rev"])  # the loop's cases whose kept rates are stale
+        with pytest.raises(OperatingMixError, match="not in the operating mix"):
+            par(state, cases=["rev", "sideways"])
     finally:
         par.close()
-    assert sorted(seen) == [("fwd", "completed"), ("rev", "completed")]
+    assert list(only) == ["rev"]
+    for key, depth in serial["rev"].wheel_depth_per_m.items():
+        np.testing.assert_array_equal(only["rev"].wheel_depth_per_m[key], depth)
+    assert sorted(seen) == [("fwd", "completed"), ("rev", "completed"), ("rev", "completed")]
     assert max(float(d.max()) for lc in serial.values() for d in lc.wheel_depth_per_m.values()) > 0
     for name in ("fwd", "rev"):
         for key, depth in serial[name].wheel_depth_per_m.items():
