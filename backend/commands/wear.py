@@ -4,13 +4,14 @@
                   --out DIR [--json] [--step-km 10000] [--depth-step-mm 0.1] [--both-directions | --one-direction]
                   [--scale K] [--distribution slip_field|energy|fastsim] [--patch hertz|kik_piotrowski] [--irregularity none|...]
                   [--trains-per-day N] [--vehicle-km-per-day KM] [--synthetic] [--workers N]
-                  [--integrator euler|heun] [--limit-set NAME|FILE.json]
+                  [--integrator euler|heun] [--reuse-tolerance-mm MM] [--limit-set NAME|FILE.json]
 
 SCENARIO is a dynamics scenario (TOML/JSON, :mod:`backend.physics.scenario`) with an
 optional ``[wear]`` table (:mod:`backend.physics.wear.linemix`); without it the load cases
 are the line's curves and straights at their posted speeds. Every mileage step simulates
 every load case with the current profiles (``--synthetic``: a synthetic load-case model
-instead of the simulation, for quick looks). Writes, per report mileage, the predicted
+instead of the simulation, for quick looks; ``--reuse-tolerance-mm``: only those whose contact
+band moved by more than that since their last simulation, the others keep their rates). Writes, per report mileage, the predicted
 wheel profiles as MiniProf files ``DIR/<km>km/wheel_axle<N>_<side>.whl`` (and the rails
 ``rail_<site>_<side>.ban``), which ``railwear profile info`` reads back, and
 ``DIR/wear.json``. ``--json`` prints that JSON: ``reports`` (per report mileage per wheel
@@ -69,7 +70,8 @@ def _handler(args: argparse.Namespace) -> int:
             both_directions=True if args.both_directions else (False if args.one_direction else None),
             limits=WheelLimits.from_limit_set(_limit_set(args.limit_set)), to_km=args.to_km,
             report_km=args.report_km, step_km=args.step_km, depth_step_mm=args.depth_step_mm,
-            integrator=args.integrator, distribution=args.distribution, patch=args.patch,
+            integrator=args.integrator, reuse_tolerance_mm=args.reuse_tolerance_mm,
+            distribution=args.distribution, patch=args.patch,
             irregularity=args.irregularity, synthetic=args.synthetic)
         loop = setup.loop()
     except (ScenarioError, OperatingMixError, UnknownWearLaw, ValueError, OSError) as exc:
@@ -215,6 +217,9 @@ def register(subparsers) -> None:
     p.add_argument("--integrator", choices=("euler", "heun"), default="euler",
                    help="mileage step: euler (wear rate at the step's start) or heun (mean of the rates at both "
                         "ends: removes step-to-step alternation, twice the simulations)")
+    p.add_argument("--reuse-tolerance-mm", type=float, default=None, metavar="MM",
+                   help="simulate a load case again only when a profile it ran on moved by more than MM inside its "
+                        "contact band since its last simulation (default: every load case at every step)")
     p.add_argument("--scale", type=float, default=None, help="wear-rate factor (calibration) [-]")
     p.add_argument("--distribution", choices=("slip_field", "energy", "fastsim"), default=None,
                    help="wear over each contact patch (default: the [wear] table's distribution, else slip_field): "

@@ -135,6 +135,7 @@ def forecast_setup(
     step_km: float = 10000.0,
     depth_step_mm: float | None = 0.1,
     integrator: str = "euler",
+    reuse_tolerance_mm: float | None = None,
     distribution: str | None = None,
     patch: str = "kik_piotrowski",
     irregularity: str | None = None,
@@ -178,6 +179,9 @@ def forecast_setup(
         Largest wear depth per step [mm]; None or 0: fixed steps of ``step_km``.
     integrator : {'euler', 'heun'}
         Mileage integrator (:class:`LoopOptions`).
+    reuse_tolerance_mm : float or None
+        Evaluate again only the load cases whose contact bands moved by more than this [mm] since
+        their last evaluation (``LoopOptions.reuse_tolerance``); None: every load case every time.
     distribution : str, optional
         Where over each patch a contact wears (``loadcase.DISTRIBUTIONS``); default: the table's
         ``distribution``, else ``slip_field``.
@@ -225,7 +229,8 @@ def forecast_setup(
         nominal_radius=nominal_radius,
         nominal_gap=None if wheel_diameter is None else float(vehicle.lim.nominal_gap),
         start_radius=None if wheel_diameter is None else 0.5 * float(wheel_diameter),
-        limits=limits, integrator=integrator)
+        limits=limits, integrator=integrator,
+        reuse_tolerance=None if reuse_tolerance_mm is None else float(reuse_tolerance_mm) * 1e-3)
     return ForecastSetup(scenario=scenario, mix=mix, initial=initial, law=law, scale=scale, options=options,
                          start_diameter=wheel_diameter, distribution=distribution, patch=patch,
                          irregularity=irregularity, synthetic=synthetic)

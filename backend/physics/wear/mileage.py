@@ -32,6 +32,7 @@ wheels of every axle); rails ``(site, side)``.
 
 from __future__ import annotations
 
+import inspect
 import pickle
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
@@ -64,6 +65,10 @@ WEAR_MODEL_HISTORY = {
        "load case's own start.",
 }
 INTEGRATORS = ("euler", "heun")
+#: Arc length [m] by which a load case's contact band is widened on either side when its rates
+#: are kept (``LoopOptions.reuse_tolerance``): a re-run of the case on slightly worn profiles
+#: moves its contact by less than this.
+REUSE_MARGIN = 2.0e-3
 
 
 #: A wheel worn deeper than this has no rim left to wear (the reprofiling limits of EN 15313
@@ -329,6 +334,7 @@ class WearPrediction:
     balance_errors: list = field(default_factory=list)
     steps_km: list = field(default_factory=list)
     load_case_calls: int = 0
+    load_case_runs: int = 0  # load cases computed (the others' rates kept: LoopOptions.reuse_tolerance)
     limits: WheelLimits | None = None  # of the forecast
     budgets: dict = field(default_factory=dict)  # km -> load_case_budget(...) of the state at km
     outcome: str = COMPLETED  # or OUT_OF_SERVICE (MileageLoop)
@@ -368,6 +374,7 @@ class WearPrediction:
                 "wear_model_version": WEAR_MODEL_VERSION,
                 "limits_mm": (self.limits or WheelLimits()).forecast_mm(),
                 "limit_bounds_mm": (self.limits or WheelLimits()).bounds_mm(),
+                "load_case_evaluations": self.load_case_calls, "load_case_runs": self.load_case_runs,
                 "load_case_budget": [{"mileage_km": km, "load_cases": b} for km, b in sorted(self.budgets.items())],
                 "outcome": self.outcome, "out_of_service_km": self.out_of_service_km,
                 "out_of_service_reason": self.out_of_service_reason,
@@ -457,6 +464,16 @@ class LoopOptions:
     max_wheel_depth : float
         Stop with :class:`WearRangeError` when a wheel is worn deeper than this [m] (the
         prediction has left the model's range: a wrong scale, or a horizon far past the limits).
+    reuse_tolerance : float or None
+        Keep a load case's rates from its last evaluation while no profile it ran on has moved
+        by more than this [m] inside its contact band (the nodes its wear reached, widened by
+        :data:`REUSE_MARGIN`): only the load cases whose contact changed are evaluated again.
+        Wear only removes material, so a part of a profile outside the band comes closer to the
+        other profile by at most the band's own movement (the wheel sinks with its worn band),
+        within the tolerance too. None: every load case at every evaluation. What it saves
+        depends on the line: on the LIM metro line the tread, which every load case runs on,
+        moves 0.04-0.07 mm in a 0.1 mm step, and at 0.05 mm 660 of 700 load cases still ran to
+        30 000 km (docs/studies/lim-metro-line.md).
     """
 
     to_km: float = 90000.0
@@ -474,8 +491,11 @@ class LoopOptions:
     strict_balance: bool = False
     integrator: str = "euler"
     max_wheel_depth: float = MAX_WHEEL_DEPTH
+    reuse_tolerance: float | None = None
 
     def __post_init__(self) -> None:
+        if self.reuse_tolerance is not None and not self.reuse_tolerance >= 0:
+            raise ValueError(f"reuse_tolerance must be >= 0 or None, got {self.reuse_tolerance}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if not self.to_km > 0:
@@ -505,7 +525,9 @@ class LoopState:
     """Where a mileage loop stands: everything a resumed loop needs (:meth:`MileageLoop.dump`).
 
     ``pending``: with the Heun integrator, the rates at the step's start and the step's length
-    [km], waiting for the rates of the trial state at the step's end."""
+    [km], waiting for the rates of the trial state at the step's end. ``kept``: with
+    ``LoopOptions.reuse_tolerance``, every load case's last rates and the profiles they were
+    computed on (:class:`KeptRates`)."""
 
     options: LoopOptions
     case_names: tuple[str, ...]
@@ -518,18 +540,85 @@ class LoopState:
     evaluations: int = 0
     pending: tuple[_Rates, float] | None = None
     version: int = LOOP_STATE_VERSION
+    kept: dict[str, KeptRates] | None = None
+
+
+@dataclass
+class KeptRates:
+    """A load case's rates (``wear``) and what they were computed on: the profiles of every wheel
+    and of the site's rails at that evaluation, each with its contact band (a node mask: the nodes
+    the case's wear reached, widened by :data:`REUSE_MARGIN`)."""
+
+    wear: LoadCaseWear
+    wheels: dict
+    rails: dict
+    wheel_bands: dict
+    rail_bands: dict
+    evaluation: int
+
+    @classmethod
+    def of(cls, wear: LoadCaseWear, state: WearState, site: str, evaluation: int) -> KeptRates:
+        wheels = {key: state.wheels[key] for key in wear.wheel_depth_per_m if key in state.wheels}
+        rails = {side: state.rails[(site, side)] for side in wear.rail_depth_per_passage if (site, side) in state.rails}
+        return cls(wear, wheels, rails,
+                   {key: contact_band(wear.wheel_depth_per_m[key], prof) for key, prof in wheels.items()},
+                   {side: contact_band(wear.rail_depth_per_passage[side], prof) for side, prof in rails.items()},
+                   evaluation)
+
+    def moved(self, state: WearState, site: str) -> float:
+        """Largest displacement [m] of a node inside the contact bands from these profiles to
+        ``state``'s (inf when a profile's nodes differ in number or a profile is missing)."""
+        worst = 0.0
+        for key, then in self.wheels.items():
+            worst = max(worst, band_displacement(then, state.wheels.get(key), self.wheel_bands[key]))
+        for side, then in self.rails.items():
+            worst = max(worst, band_displacement(then, state.rails.get((site, side)), self.rail_bands[side]))
+        return worst
+
+
+def contact_band(depth, profile, margin: float | None = None) -> np.ndarray:
+    """Mask of the profile's nodes within ``margin`` of arc length (default :data:`REUSE_MARGIN`)
+    of a node with wear depth > 0."""
+    margin = REUSE_MARGIN if margin is None else margin
+    hit = np.asarray(depth, dtype=float) > 0
+    if not hit.any():
+        return hit
+    s = curves.arc_length(*curves.as_arrays(profile))
+    sh = s[hit]
+    if sh.size == 1:
+        return np.abs(s - sh[0]) <= margin
+    i = np.clip(np.searchsorted(sh, s), 1, sh.size - 1)  # the worn nodes either side of each node
+    return np.minimum(np.abs(s - sh[i - 1]), np.abs(s - sh[i])) <= margin
+
+
+def band_displacement(then, now, band: np.ndarray) -> float:
+    """Largest distance [m] a node inside ``band`` moved from profile ``then`` to ``now``."""
+    if now is None:
+        return float("inf")
+    if now is then:
+        return 0.0
+    lt, ht = curves.as_arrays(then)
+    ln, hn = curves.as_arrays(now)
+    if lt.shape != ln.shape or band.shape != lt.shape:
+        return float("inf")
+    if not band.any():
+        return 0.0
+    return float(np.max(np.hypot(ln - lt, hn - ht)[band]))
 
 
 @dataclass(frozen=True)
 class Evaluation:
-    """The load-case evaluation a loop waits for: ``state`` (the profiles to run every load case
+    """The load-case evaluation a loop waits for: ``state`` (the profiles to run the load cases
     on), ``km`` (the mileage those profiles stand for), ``trial`` (Heun's trial state at the
-    step's end) and ``index`` (evaluations supplied before this one: 0, 1, ...)."""
+    step's end), ``index`` (evaluations supplied before this one: 0, 1, ...) and ``cases`` (the
+    load cases to evaluate, in the mix's order: all of them, or with
+    ``LoopOptions.reuse_tolerance`` those whose contact changed since their kept rates)."""
 
     state: WearState
     km: float
     trial: bool
     index: int
+    cases: tuple[str, ...] = ()
 
 
 class MileageLoop:
@@ -633,7 +722,7 @@ class MileageLoop:
             raise RuntimeError("the mileage loop is done: nothing to evaluate")
         s = self._s
         if s.pending is None:
-            return Evaluation(s.state, s.km, False, s.evaluations)
+            return Evaluation(s.state, s.km, False, s.evaluations, self._to_evaluate(s.state))
         if self._trial is None:
             rates, dkm = s.pending
             trial = s.state.copy()
@@ -643,16 +732,35 @@ class MileageLoop:
             for rk, rate in rates.rail.items():
                 trial.rails[rk] = apply_depth(s.state.rails[rk], rate * dkm, s.options.smoothing_length, "rail").profile
             self._trial = trial
-        return Evaluation(self._trial, s.km + s.pending[1], True, s.evaluations)
+        return Evaluation(self._trial, s.km + s.pending[1], True, s.evaluations, self._to_evaluate(self._trial))
+
+    def _to_evaluate(self, state: WearState) -> tuple[str, ...]:
+        """The load cases an evaluation on ``state`` needs: all, or with ``reuse_tolerance`` those
+        without kept rates or whose contact bands moved by more than the tolerance."""
+        s, tol = self._s, self._s.options.reuse_tolerance
+        if tol is None or not s.kept:
+            return s.case_names
+        return tuple(name for name in s.case_names
+                     if name not in s.kept or s.kept[name].moved(state, self._cases[name].site) > tol)
 
     def supply(self, rates: Mapping[str, LoadCaseWear]) -> bool:
-        """Take the load-case wear of the requested evaluation; True when a mileage step is done."""
+        """Take the load-case wear of the requested evaluation (at least its ``cases``; kept rates
+        fill in the others); True when a mileage step is done."""
         ev = self.request()
-        missing = set(self._cases) - set(rates)
+        missing = set(ev.cases) - set(rates)
         if missing:
             raise OperatingMixError(f"load_case_wear returned no result for load cases {sorted(missing)}")
         s, o = self._s, self._s.options
+        fresh = {name: lc for name, lc in rates.items() if name in self._cases}
+        kept_before = s.kept or {}
+        rates = {name: fresh[name] if name in fresh else kept_before[name].wear for name in s.case_names}
+        if o.reuse_tolerance is not None:
+            kept = dict(s.kept or {})
+            for name, lc in fresh.items():
+                kept[name] = KeptRates.of(lc, ev.state, self._cases[name].site, s.evaluations)
+            s.kept = kept
         s.prediction.load_case_calls += 1
+        s.prediction.load_case_runs += len(fresh)
         s.evaluations += 1
         if not ev.trial and any(abs(s.km - b) < 1e-6 for b in self._budget_km):
             s.prediction.budgets[s.km] = load_case_budget(rates, self._cases, self._per_km, ev.state,
@@ -692,7 +800,7 @@ class MileageLoop:
         """One evaluation with ``load_case_wear``; True when a mileage step is done or the loop ended."""
         ev = self.request()
         try:
-            rates = load_case_wear(ev.state)
+            rates = _call(load_case_wear, ev)
         except (WearRangeError, OperatingMixError, LoadCaseError):
             raise
         except ValueError as exc:  # e.g. a worn pair the dynamics refuse (ScenarioError)
@@ -846,6 +954,7 @@ def predict_wear(
     strict_balance: bool = False,
     integrator: str = "euler",
     max_wheel_depth: float = MAX_WHEEL_DEPTH,
+    reuse_tolerance: float | None = None,
 ) -> WearPrediction:
     """Predict wheel and rail profiles over mileage: :class:`MileageLoop` run to the end.
 
@@ -858,7 +967,8 @@ def predict_wear(
     mix : OperatingMix
         Load cases, routes and traffic.
     to_km, report_km, step_km, depth_step, min_step_km, smoothing_length, nominal_radius, nominal_gap, \
-start_radius, limits, update_rails, balance_tolerance, strict_balance, integrator, max_wheel_depth
+start_radius, limits, update_rails, balance_tolerance, strict_balance, integrator, max_wheel_depth, \
+reuse_tolerance
         As :class:`LoopOptions` (``limits`` None: EN 15313's defaults, :class:`WheelLimits`).
 
     Returns
@@ -877,8 +987,20 @@ start_radius, limits, update_rails, balance_tolerance, strict_balance, integrato
                           min_step_km=min_step_km, smoothing_length=smoothing_length, nominal_radius=nominal_radius,
                           nominal_gap=nominal_gap, start_radius=start_radius, limits=limits or WheelLimits(),
                           update_rails=update_rails, balance_tolerance=balance_tolerance,
-                          strict_balance=strict_balance, integrator=integrator, max_wheel_depth=max_wheel_depth)
+                          strict_balance=strict_balance, integrator=integrator, max_wheel_depth=max_wheel_depth,
+                          reuse_tolerance=reuse_tolerance)
     return MileageLoop(initial_state, mix, options).run(load_case_wear)
+
+
+def _call(load_case_wear: Callable[..., Mapping[str, LoadCaseWear]], ev: Evaluation) -> Mapping[str, LoadCaseWear]:
+    """``load_case_wear`` on the evaluation's profiles: for its ``cases`` when the callable takes
+    them (a ``cases`` keyword), else all of its load cases (the loop keeps what it did not ask for
+    as fresh rates too)."""
+    try:
+        takes_cases = "cases" in inspect.signature(load_case_wear).parameters
+    except (TypeError, ValueError):
+        takes_cases = False
+    return load_case_wear(ev.state, cases=ev.cases) if takes_cases else load_case_wear(ev.state)
 
 
 @dataclass

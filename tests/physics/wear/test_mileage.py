@@ -495,3 +495,93 @@ def test_the_step_api_resumed_from_its_stored_state_continues_the_same_forecast(
         MileageLoop.load(data, OperatingMix([LoadCase("c", "S", 1000.0)], [Route("r", 1.0, {"c": 1.0})]))
     with pytest.raises(RuntimeError, match="done"):
         loop.request()
+
+
+def _two_band_wear(s1002, key, calls, flange_rate=1e-9, tread_ratio=0.1):
+    """Two load cases on one wheel: 'flange' wears a 2 mm band at 36 mm from the inner face at
+    ``flange_rate``, 'tread' a band at 70 mm at ``tread_ratio`` of it, faster the deeper its band
+    is worn already (so its rates do depend on the profile). ``calls`` counts each case's
+    evaluations; the function takes the loop's ``cases``."""
+    from backend.physics.wear import curves
+    from backend.physics.wear.loadcase import LoadCaseWear
+    from backend.physics.wear.patch import node_widths
+
+    lat0, hei0 = curves.as_arrays(s1002)
+    bands = {"flange": np.abs(lat0 - 0.036) < 1e-3, "tread": np.abs(lat0 - 0.070) < 1e-3}
+
+    def f(state, cases=None):
+        prof = state.wheels[key]
+        lat, hei = curves.as_arrays(prof)
+        worn = np.nan_to_num(curves.signed_normal_distance(lat0, hei0, lat, hei))
+        widths = node_widths(curves.arc_length(lat, hei))
+        out = {}
+        for name in cases if cases is not None else ("flange", "tread"):
+            calls[name] = calls.get(name, 0) + 1
+            rate = flange_rate if name == "flange" else \
+                flange_rate * tread_ratio * (1.0 + float(np.mean(worn[bands["tread"]])) / 5e-4)
+            depth = np.where(bands[name], rate, 0.0)
+            out[name] = LoadCaseWear(distance=1.0, wheel_depth_per_m={key: depth},
+                                     wheel_area_per_m={key: float(np.sum(depth * widths))})
+        return out
+
+    return f, (lambda p: float(np.mean(np.nan_to_num(curves.signed_normal_distance(
+        lat0, hei0, *curves.as_arrays(p)))[bands["tread"]])))
+
+
+def test_kept_rates_evaluate_only_the_load_cases_whose_contact_moved(s1002):
+    """``LoopOptions.reuse_tolerance``: a load case is evaluated again only when a profile it ran
+    on has moved by more than the tolerance inside its contact band since its kept rates. Here the
+    step control (0.1 mm a step) follows the flange band, and the tread band moves 0.01-0.02 mm a
+    step: at 0.035 mm the tread case runs at fewer than half the evaluations (8 of 20), the
+    flange case at every one, and the tread wear stays within 5 % of evaluating every case every
+    time (its rate grows with its own wear: 1.5 times faster at 0.25 mm). The kept rates are part
+    of the stored loop: the loop here is stored and resumed before every evaluation."""
+    from backend.physics.wear.mileage import LoopOptions, MileageLoop
+
+    key = (1, "left")
+    mix = OperatingMix([LoadCase("flange", "S", 1000.0), LoadCase("tread", "S", 1000.0)],
+                       [Route("r", 1.0, {"flange": 1.0, "tread": 1.0})])
+    results = {}
+    for tol in (None, 3.5e-5):
+        calls: dict = {}
+        f, tread_depth = _two_band_wear(s1002, key, calls)
+        opts = LoopOptions(to_km=4000.0, report_km=(4000.0,), step_km=1000.0, depth_step=1e-4, min_step_km=1.0,
+                           smoothing_length=0.0, nominal_gap=None, reuse_tolerance=tol)
+        loop = MileageLoop(WearState({key: s1002}), mix, opts)
+        asked = []
+        while not loop.done:
+            loop = MileageLoop.load(loop.dump(), mix)
+            asked.append(loop.request().cases)
+            loop.evaluate(f)
+        p = loop.result()
+        results[tol] = (p, calls, asked, tread_depth(p.reports[4000.0].wheels[key]))
+    p_all, calls_all, asked_all, depth_all = results[None]
+    p_kept, calls_kept, asked_kept, depth_kept = results[3.5e-5]
+    n = p_kept.load_case_calls
+    assert n >= 12 and all(a == ("flange", "tread") for a in asked_all)
+    assert calls_all == {"flange": p_all.load_case_calls, "tread": p_all.load_case_calls}
+    assert calls_kept["flange"] == n and 3 <= calls_kept["tread"] <= n // 2
+    assert p_kept.load_case_runs == calls_kept["flange"] + calls_kept["tread"] == sum(len(a) for a in asked_kept)
+    assert p_all.load_case_runs == 2 * p_all.load_case_calls
+    assert depth_all > 5e-5 and depth_kept == pytest.approx(depth_all, rel=0.05)
+    assert p_kept.to_dict()["load_case_runs"] == p_kept.load_case_runs
+    with pytest.raises(ValueError, match="reuse_tolerance"):
+        LoopOptions(reuse_tolerance=-1e-6)
+
+
+def test_a_contact_band_is_the_worn_nodes_widened_by_the_margin(s1002):
+    from backend.physics.profiles.types import Profile
+    from backend.physics.wear import curves
+    from backend.physics.wear.mileage import band_displacement, contact_band
+
+    lat, hei = curves.as_arrays(s1002)
+    s = curves.arc_length(lat, hei)
+    depth = np.where(np.abs(s - s[s.size // 2]) < 1e-4, 1e-9, 0.0)
+    band = contact_band(depth, s1002, margin=2e-3)
+    assert np.all(np.abs(s[band] - s[s.size // 2]) <= 2.1e-3) and band.sum() > 10
+    assert not contact_band(np.zeros(s.size), s1002).any()
+    # outside the band the profile moved 1 mm, inside it 10 µm
+    moved = Profile("wheel", lat, np.where(band, hei - 1e-5, hei - 1e-3))
+    assert band_displacement(s1002, moved, band) == pytest.approx(1e-5, rel=1e-6)
+    assert band_displacement(s1002, Profile("wheel", lat[1:], hei[1:]), band) == float("inf")
+    assert band_displacement(s1002, None, band) == float("inf")
