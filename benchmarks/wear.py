@@ -2,7 +2,8 @@
 
     .venv/bin/python benchmarks/wear.py [--example examples/lim-metro-line.toml] [--to-km 90000]
                                         [--step-km 10000] [--depth-step-mm 0.1] [--integrator euler]
-                                        [--workers N] [--one-direction] [--quick]
+                                        [--reuse-tolerance-mm MM] [--workers N] [--one-direction]
+                                        [--quick]
 
 Prints (no assertions; figures are noisy when the machine is shared):
 
@@ -11,9 +12,10 @@ Prints (no assertions; figures are noisy when the machine is shared):
   the LIM metro line's load collective: 20 load cases, 10 a way, the car shuttling;
   ``examples/ding2022-line.toml``: Ding2022's main line, 16 load cases), the CLI's default step
   control (≤ 10 000 km and ≤ 0.1 mm of depth per step), load cases in ``--workers`` processes
-  (default one per CPU): wall time, mileage steps, simulations run, time per load-case
-  evaluation, their outcomes, and Sd of every wheel at each report mileage (30 000 / 60 000 /
-  90 000 km within the horizon). ``--one-direction``: every load case one way only (a car
+  (default one per CPU; a site's cases in one, sharing their contact tables;
+  ``--reuse-tolerance-mm``: only the cases whose contact band moved re-run): wall time,
+  mileage steps, simulations run, time per load-case evaluation, their outcomes, and Sd of
+  every wheel at each report mileage (30 000 / 60 000 / 90 000 km within the horizon). ``--one-direction``: every load case one way only (a car
   that always runs the same way round, as on a loop line: the wheels of one side hollow);
 * how the wall time scales with the number of load cases (1, 2, 4, all; one mileage step);
 * the accumulation alone (``compute_load_case_wear`` on a 10 000-sample, 8-wheel,
@@ -88,6 +90,8 @@ def main(argv=None) -> int:
     ap.add_argument("--integrator", choices=("euler", "heun"), default="euler")
     ap.add_argument("--step-km", type=float, default=10000.0)
     ap.add_argument("--depth-step-mm", type=float, default=0.1, help="0 = fixed steps of --step-km")
+    ap.add_argument("--reuse-tolerance-mm", type=float, default=None,
+                    help="re-run only the load cases whose contact band moved more than this (default: all)")
     ap.add_argument("--workers", type=int, default=0, help="load-case processes (0: one per available CPU)")
     direction = ap.add_mutually_exclusive_group()
     direction.add_argument("--one-direction", action="store_true",
@@ -111,7 +115,7 @@ def main(argv=None) -> int:
     # the example's own traffic: the rails wear too and share the step control
     setup = forecast_setup(scenario, table, both_directions=False if args.one_direction else None,
                            to_km=args.to_km, step_km=args.step_km, depth_step_mm=args.depth_step_mm,
-                           integrator=args.integrator)
+                           integrator=args.integrator, reuse_tolerance_mm=args.reuse_tolerance_mm)
     mix = setup.mix
     print(f"example {Path(args.example).name}: {len(mix.load_cases)} load cases, "
           f"{mix.trains_per_day:g} trains and {mix.vehicle_km_per_day} vehicle-km a day")
