@@ -11,7 +11,8 @@ optional ``[wear]`` table (:mod:`backend.physics.wear.linemix`); without it the 
 are the line's curves and straights at their posted speeds. Every mileage step simulates
 every load case with the current profiles (``--synthetic``: a synthetic load-case model
 instead of the simulation, for quick looks; ``--reuse-tolerance-mm``: only those whose contact
-band moved by more than that since their last simulation, the others keep their rates). Writes, per report mileage, the predicted
+band moved by more than that since their last simulation, the others keep their rates).
+Writes, per report mileage, the predicted
 wheel profiles as MiniProf files ``DIR/<km>km/wheel_axle<N>_<side>.whl`` (and the rails
 ``rail_<site>_<side>.ban``), which ``railwear profile info`` reads back, and
 ``DIR/wear.json``. ``--json`` prints that JSON: ``reports`` (per report mileage per wheel

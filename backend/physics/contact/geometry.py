@@ -1458,7 +1458,8 @@ def _stable_argsort(d, m):
 # either side of a wheelset, mirrored in y and ψ: a wheel running a section one way is on the
 # left rail and the other way on the right. Raw tables are kept by (prepared wheel, prepared
 # rail, local frame, local grid, ψ), on the local grid in ascending order, for the other side and
-# the other direction to reuse.
+# the other direction to reuse: at most 64 MB a process, the oldest dropped first (a worn wheel's
+# 18 ψ rows on one rail are about 1.6 MB).
 _RAW_TABLES: OrderedDict = OrderedDict()
 _RAW_TABLES_BYTES = 64 * 2**20
 _raw_tables_bytes = [0]

@@ -196,6 +196,9 @@ def forecast_setup(
     from backend.physics.solver.simulation import scenario_line, scenario_profile
     from backend.physics.vehicle import scenario_vehicle
 
+    if reuse_tolerance_mm is not None and not reuse_tolerance_mm >= 0:
+        raise ValueError(f"reuse_tolerance_mm must be >= 0 mm (or none: every load case every step), "
+                         f"got {reuse_tolerance_mm} mm")
     table = dict(wear or {})
     for key in TRAFFIC_KEYS:
         if traffic is not None and traffic.get(key) is not None:

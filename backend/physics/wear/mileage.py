@@ -473,7 +473,8 @@ class LoopOptions:
         within the tolerance too. None: every load case at every evaluation. What it saves
         depends on the line: on the LIM metro line the tread, which every load case runs on,
         moves 0.04-0.07 mm in a 0.1 mm step, and at 0.05 mm 660 of 700 load cases still ran to
-        30 000 km (docs/studies/lim-metro-line.md).
+        30 000 km (docs/studies/lim-metro-line.md). A load-case budget at a report mileage holds
+        the kept rates of the cases not evaluated there.
     """
 
     to_km: float = 90000.0

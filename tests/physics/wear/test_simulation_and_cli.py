@@ -373,6 +373,21 @@ def test_cli_wear_integrator_heun(tmp_path, capsys):
         main(["wear", str(scenario), "--out", str(tmp_path), "--integrator", "rk4"])
 
 
+def test_cli_wear_reuse_tolerance(tmp_path, capsys):
+    """``--reuse-tolerance-mm`` is taken (the synthetic load cases run every case anyway, so every
+    case counts as run) and a negative tolerance is refused naming the option and its unit."""
+    scenario = Path(__file__).resolve().parents[3] / "examples" / "ding2022-line.toml"
+    rc = main(["wear", str(scenario), "--to-km", "20000", "--report-km", "20000", "--out", str(tmp_path / "ok"),
+               "--json", "--synthetic", "--reuse-tolerance-mm", "0.05"])
+    assert rc == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["load_case_evaluations"] >= 2
+    assert doc["load_case_runs"] == doc["load_case_evaluations"] * len(doc["load_cases"])
+    rc = main(["wear", str(scenario), "--to-km", "20000", "--out", str(tmp_path / "bad"), "--synthetic",
+               "--reuse-tolerance-mm", "-1"])
+    assert rc == 2 and "reuse_tolerance_mm must be >= 0 mm" in capsys.readouterr().err
+
+
 def test_parallel_load_cases_equal_serial(s1002, rail60):
     """``workers=2`` runs the load cases in forked processes, the cases of a site in one of them
     (here both directions of the yard: the reverse run on the forward run's mirrored contact
