@@ -1458,11 +1458,10 @@ def _stable_argsort(d, m):
 # either side of a wheelset, mirrored in y and ψ: a wheel running a section one way is on the
 # left rail and the other way on the right. Raw tables are kept by (prepared wheel, prepared
 # rail, local frame, local grid, ψ), on the local grid in ascending order, for the other side and
-# the other direction to reuse: at most 64 MB a process, the oldest dropped first (a worn wheel's
-# 18 ψ rows on one rail are about 1.6 MB).
+# the other direction to reuse, the oldest dropped first: 720 tables of the default grid (301
+# shifts, 3 points) are about 64 MB a process, 40 worn wheel–rail pairs of 18 ψ rows.
 _RAW_TABLES: OrderedDict = OrderedDict()
-_RAW_TABLES_BYTES = 64 * 2**20
-_raw_tables_bytes = [0]
+_RAW_TABLES_MAX = 720
 
 
 def _raw_wheel_table(track, side, ys, psi, max_points, window, prominence):
@@ -1485,14 +1484,12 @@ def _raw_wheel_table(track, side, ys, psi, max_points, window, prominence):
                             sd.rail.height, sd.rail.angle, sd.rail.curvature, sd.geo, max_points, window, prominence,
                             res, nres)
         _RAW_TABLES[key] = (sd.wheel, sd.rail, res, nres)
-        _raw_tables_bytes[0] += res.nbytes + nres.nbytes
-        while _raw_tables_bytes[0] > _RAW_TABLES_BYTES and len(_RAW_TABLES) > 1:
-            _w, _r, r_old, n_old = _RAW_TABLES.popitem(last=False)[1]
-            _raw_tables_bytes[0] -= r_old.nbytes + n_old.nbytes
-    raw = res.reshape(grid.size, max_points, NFIELD).copy()
-    nres = nres.copy()
+        while len(_RAW_TABLES) > _RAW_TABLES_MAX:
+            _RAW_TABLES.popitem(last=False)
     if flip:
-        raw, nres = raw[::-1].copy(), nres[::-1].copy()
+        res, nres = res[::-1], nres[::-1]
+    raw = res.reshape(grid.size, max_points, NFIELD).copy()  # the caller's: the kept table stays
+    nres = nres.copy()
     if s < 0:
         raw[:, :, F_Y_TRACK] *= -1.0
     return raw, nres

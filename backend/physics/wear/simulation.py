@@ -45,8 +45,8 @@ forked processes (the CLI's ``--workers``), one task per rail site: a site's cas
 directions, every friction state) run on the same profiles, so they share their contact
 tables (``contact.geometry._raw_wheel_table``). Each case is independent, so the result is
 the same as the serial one, which runs the cases site by site too. Inside a Celery prefork
-worker (daemonic processes cannot fork
-children) leave ``workers=1``: the service fans load cases out as tasks instead.
+worker (daemonic processes cannot fork children) leave ``workers=1``: the service fans load
+cases out as tasks instead.
 """
 
 from __future__ import annotations
@@ -363,10 +363,11 @@ def simulation_load_case_function(scenario, mix: OperatingMix, *, law: str = DEF
         if names is None:
             todo = list(mix.load_cases)
         else:
-            unknown = sorted(set(names) - {c.name for c in mix.load_cases})
+            wanted = set(names)
+            unknown = sorted(wanted - {c.name for c in mix.load_cases})
             if unknown:
                 raise OperatingMixError(f"load cases {unknown} are not in the operating mix")
-            todo = [c for c in mix.load_cases if c.name in set(names)]
+            todo = [c for c in mix.load_cases if c.name in wanted]
         if not todo:
             return out
         if workers == 1:

@@ -401,10 +401,8 @@ def test_a_kept_raw_table_is_the_mirrored_search_to_the_bit(track_s1002_60e1):
     for side in ("left", "right"):
         for psi in (0.0, 0.012):
             G._RAW_TABLES.clear()
-            G._raw_tables_bytes[0] = 0
             fresh[side, psi] = G._raw_wheel_table(tr, side, ys, psi, 3, 2e-3, 1e-7)
     G._RAW_TABLES.clear()
-    G._raw_tables_bytes[0] = 0
     G._raw_wheel_table(tr, "right", ys, -0.012, 3, 2e-3, 1e-7)
     assert len(G._RAW_TABLES) == 1
     raw, n = G._raw_wheel_table(tr, "left", ys, 0.012, 3, 2e-3, 1e-7)
