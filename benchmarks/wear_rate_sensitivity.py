@@ -6,6 +6,8 @@
                                                          [--wheels axle1_left,axle1_right]
                                                          [--report-km 10000,20000,30000,60000,90000]
                                                          [--seeds 1,2,3] [--workers 2] [--conformity]
+                                                         [--advance all,wheel-flange,wheel-tread/R100]
+                                                         [--distribution]
 
 Runs the example's forecast to 90 000 km (Euler, the CLI's default step control, steps landing on
 ``--report-km``, serial) as far as ``--at-km`` (one of the report mileages), takes
@@ -29,6 +31,19 @@ point lies on the flange root or flange (contact angle ≥ 0.25 rad): the angle,
 track position and the width of the wheel–rail gap within 10 and 30 µm of its minimum, per dk. A
 width of millimetres is a conformal contact, whose lowest point a small change of the profile moves
 far.
+
+``--advance``: which part of the wear the profiles are advanced by, one variant or several
+(comma-separated; each variant runs the whole dk series). A variant is ``WHAT`` or ``WHAT/CASES``:
+``WHAT`` is ``all`` (default), ``wheels`` or ``rails`` (only those profiles move), ``wheel-flange``
+or ``wheel-tread`` (only the wheels, and on each only its nodes at least / less than 3 mm above
+its tread datum: the flange root and flange, or the tread); ``CASES`` (``+``-separated) takes the
+rates of those load cases alone instead of the whole mix's. Which change of the profiles makes a
+case's Sd-point rate grow: its own flange wear (a local feedback), the tread wear of the whole line
+(the load moving between a two-point contact's tread and flange), or the rail's.
+
+``--distribution``: for the first of ``--wheels``, per dk and case, where on its flange face the
+case wears it: the smoothed wear depth [mm / 10 000 km] at the flange-face nodes nearest each whole
+mm of height above the current tread datum (0–20 mm; the Sd point is at 10 mm).
 """
 
 from __future__ import annotations
@@ -53,6 +68,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", default="", help="irregularity seeds of --cases (default: the example's)")
     ap.add_argument("--workers", type=int, default=1, help="processes for the forecast to --at-km")
     ap.add_argument("--conformity", action="store_true", help="the contact's conformity per dk (see above)")
+    ap.add_argument("--advance", default="all", help="what the profiles are advanced by (see above)")
+    ap.add_argument("--distribution", action="store_true", help="the wear along the flange face (see above)")
     args = ap.parse_args(argv)
     reports = [float(x) for x in args.report_km.split(",") if x]
     if not any(abs(r - args.at_km) < 1e-6 for r in reports):
@@ -69,6 +86,7 @@ def main(argv=None) -> int:
     unknown = sorted(set(cases) - set(setup.mix.cases))
     if unknown:
         ap.error(f"load cases {unknown} not in the example (it has {sorted(setup.mix.cases)})")
+    variants = [_variant(v, setup.mix.cases, ap) for v in args.advance.split(",") if v]
     wheels = set(args.wheels.split(","))
     seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
     f = setup.load_case_function(workers=args.workers)
@@ -86,15 +104,20 @@ def main(argv=None) -> int:
         per_seed = {None: setup.load_case_function(cases=cases)}
     wear = f(state)
     wear.update(_mean({k: g(state) for k, g in per_seed.items()}, cases))
-    rates = mileage._mileage_rates(wear, loop._cases, loop._per_km, loop._passes_day, loop.mix, state,
-                                   loop._rails_move)
-    print("dk [km] | seed | case | wheel: Sd-point wear [mm / 10 000 km], worn area [mm² / 10 000 km]")
-    for dk in (float(x) for x in args.dk_km.split(",")):
+    print("dk [km] | advance | seed | case | wheel: Sd-point wear [mm / 10 000 km], worn area [mm² / 10 000 km]")
+    for (what, by), dk in ((v, float(x)) for v in variants for x in args.dk_km.split(",")):
+        chosen = wear if by is None else {n: wear[n] for n in by}
+        rates = mileage._mileage_rates(chosen, loop._cases, loop._per_km, loop._passes_day, loop.mix, state,
+                                       loop._rails_move)
+        label_v = what + ("" if by is None else "/" + "+".join(by))
         moved = state.copy()
-        for key, rate in rates.wheel.items():
-            moved.wheels[key] = apply_depth(state.wheels[key], rate * dk, o.smoothing_length, "wheel").profile
-        for key, rate in rates.rail.items():
-            moved.rails[key] = apply_depth(state.rails[key], rate * dk, o.smoothing_length, "rail").profile
+        if what != "rails":
+            for key, rate in rates.wheel.items():
+                moved.wheels[key] = apply_depth(state.wheels[key], _zone(state.wheels[key], rate, what) * dk,
+                                                o.smoothing_length, "wheel").profile
+        if what in ("all", "rails"):
+            for key, rate in rates.rail.items():
+                moved.rails[key] = apply_depth(state.rails[key], rate * dk, o.smoothing_length, "rail").profile
         if args.conformity:
             _conformity(setup, moved, cases[0], sorted(wheels)[0], dk)
         runs = {k: g(moved) for k, g in per_seed.items()}
@@ -104,8 +127,64 @@ def main(argv=None) -> int:
             for name in cases:
                 cells = [f"{w}: {v['sd_point_wear_mm_per_10000km'] or 0.0:.4f}, {v['worn_area_mm2_per_10000km']:.3f}"
                          for w, v in sorted(budget[name]["wheels"].items()) if w in wheels]
-                print(f"{dk:7.0f} | {label if label is not None else '-'} | {name} | " + "; ".join(cells), flush=True)
+                print(f"{dk:7.0f} | {label_v} | {label if label is not None else '-'} | {name} | "
+                      + "; ".join(cells), flush=True)
+                if args.distribution:
+                    _flange_distribution(got[name], loop._per_km[name] * loop._cases[name].length_m, moved,
+                                         sorted(wheels)[0], o.smoothing_length)
     return 0
+
+
+def _flange_distribution(lc, weight, state, wheel_name, smoothing_length):
+    """Print the case's smoothed wear depth on ``wheel_name``'s flange face per mm above its datum."""
+    import numpy as np
+
+    from backend.physics.profiles.wheel_measures import measure_wheel
+    from backend.physics.wear import curves
+    from backend.physics.wear.mileage import wheel_name as name_of
+    from backend.physics.wear.update import smooth_depth
+
+    key = next(k for k in state.wheels if name_of(k) == wheel_name)
+    lat, hei = curves.as_arrays(state.wheels[key])
+    m = measure_wheel(curves.to_profile(state.wheels[key], "wheel"))
+    depth = smooth_depth(curves.arc_length(lat, hei), np.maximum(np.asarray(lc.wheel_depth_per_m[key]), 0.0),
+                         smoothing_length) * weight * 1.0e4 * 1e3
+    face = (lat < m.tread_datum_lateral) & (lat > m.flange_tip_lateral)  # between the tip and the datum
+    cells = []
+    for dz in range(0, 21, 2):
+        z = m.tread_datum_height + dz * 1e-3
+        idx = np.nonzero(face)[0]
+        i = idx[int(np.argmin(np.abs(hei[idx] - z)))]
+        cells.append(f"{dz:2d}:{depth[i]:.3f}")
+    print("           flange face, mm above datum: wear [mm / 10 000 km]  " + " ".join(cells), flush=True)
+
+
+ZONES = ("all", "wheels", "rails", "wheel-flange", "wheel-tread")
+#: the wheel nodes of ``wheel-flange``: at least this height above the tread datum [m]
+FLANGE_ZONE_HEIGHT = 3e-3
+
+
+def _variant(text, cases, ap):
+    what, _, by = text.partition("/")
+    if what not in ZONES:
+        ap.error(f"--advance {text!r}: {what!r} is not one of {', '.join(ZONES)}")
+    names = [n for n in by.split("+") if n] if by else None
+    unknown = sorted(set(names or ()) - set(cases))
+    if unknown:
+        ap.error(f"--advance {text!r}: load cases {unknown} not in the example")
+    return what, names
+
+
+def _zone(profile, rate, what):
+    """``rate`` with the nodes outside ``what``'s zone of the wheel ``profile`` set to zero."""
+    import numpy as np
+
+    from backend.physics.profiles.wheel_measures import measure_wheel
+
+    if what in ("all", "wheels"):
+        return rate
+    flange = np.asarray(profile.height) >= measure_wheel(profile).tread_datum_height + FLANGE_ZONE_HEIGHT
+    return np.where(flange if what == "wheel-flange" else ~flange, rate, 0.0)
 
 
 def _conformity(setup, state, case_name, wheel_name, dk):
