@@ -4,7 +4,7 @@
                   --out DIR [--json] [--step-km 10000] [--depth-step-mm 0.1] [--both-directions | --one-direction]
                   [--scale K] [--distribution slip_field|energy|fastsim] [--patch hertz|kik_piotrowski] [--irregularity none|...]
                   [--trains-per-day N] [--vehicle-km-per-day KM] [--synthetic] [--workers N]
-                  [--integrator euler|heun] [--reuse-tolerance-mm MM] [--limit-set NAME|FILE.json]
+                  [--integrator euler|heun] [--check-step] [--reuse-tolerance-mm MM] [--limit-set NAME|FILE.json]
 
 SCENARIO is a dynamics scenario (TOML/JSON, :mod:`backend.physics.scenario`) with an
 optional ``[wear]`` table (:mod:`backend.physics.wear.linemix`); without it the load cases
@@ -23,7 +23,9 @@ measure (null when beyond the horizon; the measures are Sd, Sh, qR and ``lim_air
 LIM air gap of the wheel's axle, against ``--limit-set``; ``limits_mm`` lists the limits used), and
 ``load_case_budget`` (which load case wears each wheel and where, at the start and at each report
 mileage but the last: ``backend.physics.wear.mileage.load_case_budget``), ``mileage_steps`` (per
-step ``from_km``, ``to_km`` and ``wall_time_s``) and ``outcome``: ``completed``, or
+step ``from_km``, ``to_km`` and ``wall_time_s``), ``step_check`` (with ``--check-step``: the same forecast at half the
+step, ``difference_mm`` per measure (Sd, Sh, qR) the largest change at a report mileage with its wheel and
+km, ``converged`` when all are within 0.1 mm; not converged is also said on stderr) and ``outcome``: ``completed``, or
 ``out_of_service`` where the predicted profiles no longer fit the track (the dynamics refuse
 their contact geometry): the forecast ends there, with ``out_of_service_km``,
 ``out_of_service_reason``, ``out_of_service_measure`` (``contact_geometry``, or the stopped run's
@@ -65,16 +67,23 @@ def _handler(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         scenario, cfg = read_scenario_file(args.scenario)
-        setup = forecast_setup(
-            scenario, cfg, law=args.law, scale=args.scale,
-            traffic={"trains_per_day": args.trains_per_day, "vehicle_km_per_day": args.vehicle_km_per_day},
-            both_directions=True if args.both_directions else (False if args.one_direction else None),
-            limits=WheelLimits.from_limit_set(_limit_set(args.limit_set)), to_km=args.to_km,
-            report_km=args.report_km, step_km=args.step_km, depth_step_mm=args.depth_step_mm,
-            integrator=args.integrator, reuse_tolerance_mm=args.reuse_tolerance_mm,
-            distribution=args.distribution, patch=args.patch,
-            irregularity=args.irregularity, synthetic=args.synthetic)
+
+        def setup_with(step_km, depth_step_mm):
+            return forecast_setup(
+                scenario, cfg, law=args.law, scale=args.scale,
+                traffic={"trains_per_day": args.trains_per_day, "vehicle_km_per_day": args.vehicle_km_per_day},
+                both_directions=True if args.both_directions else (False if args.one_direction else None),
+                limits=WheelLimits.from_limit_set(_limit_set(args.limit_set)), to_km=args.to_km,
+                report_km=args.report_km, step_km=step_km, depth_step_mm=depth_step_mm,
+                integrator=args.integrator, reuse_tolerance_mm=args.reuse_tolerance_mm,
+                distribution=args.distribution, patch=args.patch,
+                irregularity=args.irregularity, synthetic=args.synthetic)
+
+        setup = setup_with(args.step_km, args.depth_step_mm)
         loop = setup.loop()
+        # the same forecast at half the step (both the largest step and the depth control)
+        halved = setup_with(args.step_km / 2.0, args.depth_step_mm / 2.0).loop() if args.check_step else None
+        check: dict = {}
     except (ScenarioError, OperatingMixError, UnknownWearLaw, ValueError, OSError) as exc:
         print(f"railwear wear: {exc}", file=sys.stderr)
         return 2
@@ -102,6 +111,10 @@ def _handler(args: argparse.Namespace) -> int:
                 print(f"mileage step {loop.steps}: {km0:.0f} -> {loop.km:.0f} of {setup.options.to_km:.0f} km "
                       f"({steps[-1]['wall_time_s']:.1f} s)", file=sys.stderr)
         pred = loop.result()
+        if halved is not None:
+            if args.verbose:
+                print("step check: the same forecast at half the step", file=sys.stderr)
+            check = step_check(pred, halved.run(f), setup.options, halved.options, halved.evaluations)
     except (ValueError, ArithmeticError) as exc:
         print(f"railwear wear: {exc}", file=sys.stderr)
         return 2
@@ -110,6 +123,12 @@ def _handler(args: argparse.Namespace) -> int:
             f.close()
     if pred.out_of_service_reason:
         print(f"railwear wear: {pred.out_of_service_reason}", file=sys.stderr)
+    if halved is not None and not check["converged"]:
+        worst = check["max_difference_mm"]
+        print(f"railwear wear: the mileage step is not converged: halving it moves {worst['measure']} of "
+              f"{worst['wheel']} by {worst['value']:.3f} mm at {worst['km']:.0f} km (more than "
+              f"{STEP_CHECK_TOLERANCE_MM:g} mm): the forecast's figures are not resolved to that; run it with a "
+              "smaller --step-km and --depth-step-mm (or --depth-step-mm 0: fixed steps)", file=sys.stderr)
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     summary = pred.to_dict()
@@ -141,6 +160,8 @@ def _handler(args: argparse.Namespace) -> int:
         "simulations": len(runs), "simulation_outcomes": _outcomes(runs), "synthetic": bool(args.synthetic),
         "mileage_steps": steps, "files": files, "wall_time_s": time.perf_counter() - t0,
     })
+    if halved is not None:
+        summary["step_check"] = check
     (out_dir / "wear.json").write_text(json.dumps(summary, indent=2))
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -152,6 +173,46 @@ def _handler(args: argparse.Namespace) -> int:
             print(f"  {name}: Sd {w['flange_thickness_mm']:.2f} mm, Sh {w['flange_height_mm']:.2f} mm, "
                   f"qR {w['qr_mm']:.2f} mm, worn area {w['worn_area_mm2']:.1f} mm²")
     return 0
+
+
+#: Largest change of a wheel measure when the step is halved for the forecast to count as converged
+#: [mm] (issue 23: Sd within 0.1 mm between a step and its half)
+STEP_CHECK_TOLERANCE_MM = 0.1
+#: The measures ``--check-step`` compares (boundary names of a report's wheel)
+STEP_CHECK_MEASURES = ("flange_thickness_mm", "flange_height_mm", "qr_mm")
+
+
+def step_check(pred, halved, options, halved_options, evaluations: int) -> dict:
+    """How much halving the mileage step moves the forecast: per wheel measure (Sd, Sh, qR), the
+    largest difference between ``pred`` and ``halved`` (the same forecast at half the step) at the
+    report mileages both reached, with where it is, and ``converged`` when every one is within
+    :data:`STEP_CHECK_TOLERANCE_MM`. JSON-ready (mm, km)."""
+    a = {r["mileage_km"]: r["wheels"] for r in pred.to_dict()["reports"]}
+    b = {r["mileage_km"]: r["wheels"] for r in halved.to_dict()["reports"]}
+    worst: dict = {}
+    for km in sorted(set(a) & set(b)):
+        for wheel, ms in a[km].items():
+            for m in STEP_CHECK_MEASURES:
+                va, vb = ms.get(m), b[km].get(wheel, {}).get(m)
+                if va is None or vb is None:
+                    continue
+                d = abs(float(va) - float(vb))
+                if m not in worst or d > worst[m]["value"]:
+                    worst[m] = {"measure": m, "value": d, "wheel": wheel, "km": float(km)}
+    top = max(worst.values(), key=lambda w: w["value"], default={"measure": None, "value": 0.0, "wheel": None,
+                                                                    "km": None})
+    depth = halved_options.depth_step
+    return {
+        "halved_step_km": halved_options.step_km,
+        "halved_depth_step_mm": 0.0 if depth is None else depth * 1e3,
+        "tolerance_mm": STEP_CHECK_TOLERANCE_MM,
+        "compared_km": sorted(set(a) & set(b)),
+        "difference_mm": {m: w for m, w in sorted(worst.items())},
+        "max_difference_mm": top,
+        "converged": bool(worst) and float(top["value"] or 0.0) <= STEP_CHECK_TOLERANCE_MM,
+        "halved_outcome": halved.outcome,
+        "halved_evaluations": int(evaluations),
+    }
 
 
 def _limit_set(ref: str | None):
@@ -218,6 +279,10 @@ def register(subparsers) -> None:
     p.add_argument("--integrator", choices=("euler", "heun"), default="euler",
                    help="mileage step: euler (wear rate at the step's start) or heun (mean of the rates at both "
                         "ends: removes step-to-step alternation, twice the simulations)")
+    p.add_argument("--check-step", action="store_true",
+                   help="run the forecast again at half the step (--step-km and --depth-step-mm halved) and report "
+                        "in the JSON's step_check how much that moves Sd, Sh and qR at the report mileages, "
+                        f"converged when within {STEP_CHECK_TOLERANCE_MM:g} mm (about twice the cost)")
     p.add_argument("--reuse-tolerance-mm", type=float, default=None, metavar="MM",
                    help="simulate a load case again only when a profile it ran on moved by more than MM inside its "
                         "contact band since its last simulation (default: every load case at every step)")

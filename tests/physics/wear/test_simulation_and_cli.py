@@ -373,6 +373,43 @@ def test_cli_wear_integrator_heun(tmp_path, capsys):
         main(["wear", str(scenario), "--out", str(tmp_path), "--integrator", "rk4"])
 
 
+def test_cli_wear_check_step(tmp_path, capsys):
+    """``--check-step`` runs the forecast again at half the step and reports in ``step_check`` how far
+    that moves Sd, Sh and qR at the report mileages: the figure equals the difference to a separate
+    run at the halved step, and the forecast counts as converged only within 0.1 mm (issue 23). The
+    synthetic load cases at scale 1 converge at 10 000 km steps; at scale 30 they wear the flange
+    millimetres per step, halving moves Sd by more than 0.1 mm, and stderr says so."""
+    from pathlib import Path
+
+    scenario = Path(__file__).resolve().parents[3] / "examples" / "ding2022-line.toml"
+    base = ["wear", str(scenario), "--to-km", "20000", "--report-km", "10000,20000", "--json", "--synthetic",
+            "--depth-step-mm", "0"]
+    checks = {}
+    for scale in ("1", "30"):
+        assert main([*base, "--scale", scale, "--step-km", "10000", "--check-step", "--out",
+                     str(tmp_path / scale)]) == 0
+        cap = capsys.readouterr()
+        out = json.loads(cap.out)
+        checks[scale] = (out, cap.err)
+        c = out["step_check"]
+        assert c["halved_step_km"] == 5000.0 and c["halved_depth_step_mm"] == 0.0 and c["tolerance_mm"] == 0.1
+        assert c["compared_km"] == [10000.0, 20000.0] and c["halved_evaluations"] == 4
+        assert set(c["difference_mm"]) == {"flange_thickness_mm", "flange_height_mm", "qr_mm"}
+        assert main([*base, "--scale", scale, "--step-km", "5000", "--out", str(tmp_path / f"{scale}h")]) == 0
+        half = json.loads(capsys.readouterr().out)
+        sd = c["difference_mm"]["flange_thickness_mm"]
+        ours = {r["mileage_km"]: r["wheels"] for r in out["reports"]}[sd["km"]][sd["wheel"]]["flange_thickness_mm"]
+        theirs = {r["mileage_km"]: r["wheels"] for r in half["reports"]}[sd["km"]][sd["wheel"]]["flange_thickness_mm"]
+        assert sd["value"] == pytest.approx(abs(ours - theirs), abs=1e-9)
+        assert c["converged"] == (c["max_difference_mm"]["value"] <= 0.1)
+    assert checks["1"][0]["step_check"]["converged"] and "not converged" not in checks["1"][1]
+    assert not checks["30"][0]["step_check"]["converged"]
+    assert "the mileage step is not converged" in checks["30"][1]
+    # without the flag the JSON has no check
+    assert main([*base, "--step-km", "10000", "--out", str(tmp_path / "plain")]) == 0
+    assert "step_check" not in json.loads(capsys.readouterr().out)
+
+
 def test_cli_wear_reuse_tolerance(tmp_path, capsys):
     """``--reuse-tolerance-mm`` is taken (the synthetic load cases run every case anyway, so every
     case counts as run) and a negative tolerance is refused naming the option and its unit."""
