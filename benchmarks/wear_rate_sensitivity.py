@@ -36,14 +36,15 @@ far.
 (comma-separated; each variant runs the whole dk series). A variant is ``WHAT`` or ``WHAT/CASES``:
 ``WHAT`` is ``all`` (default), ``wheels`` or ``rails`` (only those profiles move), ``wheel-flange``
 or ``wheel-tread`` (only the wheels, and on each only its nodes at least / less than 3 mm above
-its tread datum: the flange root and flange, or the tread); ``CASES`` (``+``-separated) takes the
+its tread datum: the flange face, or the tread with the lowest 3 mm of the flange root; the
+update's smoothing, σ 1 mm, spreads a little across that edge); ``CASES`` (``+``-separated) takes the
 rates of those load cases alone instead of the whole mix's. Which change of the profiles makes a
 case's Sd-point rate grow: its own flange wear (a local feedback), the tread wear of the whole line
 (the load moving between a two-point contact's tread and flange), or the rail's.
 
 ``--distribution``: for the first of ``--wheels``, per dk and case, where on its flange face the
-case wears it: the smoothed wear depth [mm / 10 000 km] at the flange-face nodes nearest each whole
-mm of height above the current tread datum (0–20 mm; the Sd point is at 10 mm).
+case wears it: the smoothed wear depth [mm / 10 000 km] at the flange-face nodes nearest every
+second mm of height above the current tread datum (0–20 mm; the Sd point is at 10 mm).
 """
 
 from __future__ import annotations
@@ -180,10 +181,12 @@ def _zone(profile, rate, what):
     import numpy as np
 
     from backend.physics.profiles.wheel_measures import measure_wheel
+    from backend.physics.wear import curves
 
     if what in ("all", "wheels"):
         return rate
-    flange = np.asarray(profile.height) >= measure_wheel(profile).tread_datum_height + FLANGE_ZONE_HEIGHT
+    _, height = curves.as_arrays(profile)
+    flange = height >= measure_wheel(curves.to_profile(profile, "wheel")).tread_datum_height + FLANGE_ZONE_HEIGHT
     return np.where(flange if what == "wheel-flange" else ~flange, rate, 0.0)
 
 

@@ -111,24 +111,31 @@ def _handler(args: argparse.Namespace) -> int:
                 print(f"mileage step {loop.steps}: {km0:.0f} -> {loop.km:.0f} of {setup.options.to_km:.0f} km "
                       f"({steps[-1]['wall_time_s']:.1f} s)", file=sys.stderr)
         pred = loop.result()
+    except (ValueError, ArithmeticError) as exc:
+        print(f"railwear wear: {exc}", file=sys.stderr)
+        if hasattr(f, "close"):
+            f.close()
+        return 2
+    n_runs = len(runs)  # the forecast's own simulations; the check's are counted apart
+    try:
         if halved is not None:
             if args.verbose:
                 print("step check: the same forecast at half the step", file=sys.stderr)
-            check = step_check(pred, halved.run(f), setup.options, halved.options, halved.evaluations)
-    except (ValueError, ArithmeticError) as exc:
-        print(f"railwear wear: {exc}", file=sys.stderr)
-        return 2
+            try:
+                check = step_check(pred, halved.run(f), halved.options, halved.evaluations)
+            except (ValueError, ArithmeticError) as exc:  # the forecast stands; its check could not be made
+                check = {"converged": False, "reason": f"the forecast at half the step failed: {exc}"}
+            check["simulations"] = len(runs) - n_runs
     finally:
         if hasattr(f, "close"):
             f.close()
+    del runs[n_runs:]
     if pred.out_of_service_reason:
         print(f"railwear wear: {pred.out_of_service_reason}", file=sys.stderr)
     if halved is not None and not check["converged"]:
-        worst = check["max_difference_mm"]
-        print(f"railwear wear: the mileage step is not converged: halving it moves {worst['measure']} of "
-              f"{worst['wheel']} by {worst['value']:.3f} mm at {worst['km']:.0f} km (more than "
-              f"{STEP_CHECK_TOLERANCE_MM:g} mm): the forecast's figures are not resolved to that; run it with a "
-              "smaller --step-km and --depth-step-mm (or --depth-step-mm 0: fixed steps)", file=sys.stderr)
+        print(f"railwear wear: the mileage step is not converged: {check['reason']}; the forecast's figures are "
+              f"not resolved to {STEP_CHECK_TOLERANCE_MM:g} mm: run it with a smaller --step-km and --depth-step-mm "
+              "(or --depth-step-mm 0: fixed steps)", file=sys.stderr)
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     summary = pred.to_dict()
@@ -182,11 +189,13 @@ STEP_CHECK_TOLERANCE_MM = 0.1
 STEP_CHECK_MEASURES = ("flange_thickness_mm", "flange_height_mm", "qr_mm")
 
 
-def step_check(pred, halved, options, halved_options, evaluations: int) -> dict:
+def step_check(pred, halved, halved_options, evaluations: int) -> dict:
     """How much halving the mileage step moves the forecast: per wheel measure (Sd, Sh, qR), the
     largest difference between ``pred`` and ``halved`` (the same forecast at half the step) at the
-    report mileages both reached, with where it is, and ``converged`` when every one is within
-    :data:`STEP_CHECK_TOLERANCE_MM`. JSON-ready (mm, km)."""
+    report mileages both reached, with where it is. ``converged`` when both runs ended alike (the
+    same outcome; out of service within one of the longer run's steps of each other), shared at
+    least one report mileage, and every difference is within :data:`STEP_CHECK_TOLERANCE_MM`;
+    ``reason`` says why not. JSON-ready (mm, km)."""
     a = {r["mileage_km"]: r["wheels"] for r in pred.to_dict()["reports"]}
     b = {r["mileage_km"]: r["wheels"] for r in halved.to_dict()["reports"]}
     worst: dict = {}
@@ -202,6 +211,21 @@ def step_check(pred, halved, options, halved_options, evaluations: int) -> dict:
     top = max(worst.values(), key=lambda w: w["value"], default={"measure": None, "value": 0.0, "wheel": None,
                                                                     "km": None})
     depth = halved_options.depth_step
+    reason = None
+    if pred.outcome != halved.outcome:
+        reason = (f"the forecast ended {pred.outcome}"
+                  + (f" at {pred.out_of_service_km:.0f} km" if pred.out_of_service_km is not None else "")
+                  + f", at half the step {halved.outcome}"
+                  + (f" at {halved.out_of_service_km:.0f} km" if halved.out_of_service_km is not None else ""))
+    elif pred.out_of_service_km is not None and halved.out_of_service_km is not None and \
+            abs(pred.out_of_service_km - halved.out_of_service_km) > max(pred.steps_km or [0.0]):
+        reason = (f"out of service at {pred.out_of_service_km:.0f} km, at half the step at "
+                  f"{halved.out_of_service_km:.0f} km")
+    elif not worst:
+        reason = "the two runs share no report mileage"
+    elif float(top["value"] or 0.0) > STEP_CHECK_TOLERANCE_MM:
+        reason = (f"halving it moves {top['measure']} of {top['wheel']} by {top['value']:.3f} mm at "
+                  f"{top['km']:.0f} km (more than {STEP_CHECK_TOLERANCE_MM:g} mm)")
     return {
         "halved_step_km": halved_options.step_km,
         "halved_depth_step_mm": 0.0 if depth is None else depth * 1e3,
@@ -209,8 +233,10 @@ def step_check(pred, halved, options, halved_options, evaluations: int) -> dict:
         "compared_km": sorted(set(a) & set(b)),
         "difference_mm": {m: w for m, w in sorted(worst.items())},
         "max_difference_mm": top,
-        "converged": bool(worst) and float(top["value"] or 0.0) <= STEP_CHECK_TOLERANCE_MM,
+        "converged": reason is None,
+        "reason": reason,
         "halved_outcome": halved.outcome,
+        "halved_out_of_service_km": halved.out_of_service_km,
         "halved_evaluations": int(evaluations),
     }
 
