@@ -151,10 +151,10 @@ def _flange_distribution(lc, weight, state, wheel_name, smoothing_length):
     depth = smooth_depth(curves.arc_length(lat, hei), np.maximum(np.asarray(lc.wheel_depth_per_m[key]), 0.0),
                          smoothing_length) * weight * 1.0e4 * 1e3
     face = (lat < m.tread_datum_lateral) & (lat > m.flange_tip_lateral)  # between the tip and the datum
+    idx = np.nonzero(face)[0]
     cells = []
     for dz in range(0, 21, 2):
         z = m.tread_datum_height + dz * 1e-3
-        idx = np.nonzero(face)[0]
         i = idx[int(np.argmin(np.abs(hei[idx] - z)))]
         cells.append(f"{dz:2d}:{depth[i]:.3f}")
     print("           flange face, mm above datum: wear [mm / 10 000 km]  " + " ".join(cells), flush=True)

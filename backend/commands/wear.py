@@ -111,21 +111,18 @@ def _handler(args: argparse.Namespace) -> int:
                 print(f"mileage step {loop.steps}: {km0:.0f} -> {loop.km:.0f} of {setup.options.to_km:.0f} km "
                       f"({steps[-1]['wall_time_s']:.1f} s)", file=sys.stderr)
         pred = loop.result()
-    except (ValueError, ArithmeticError) as exc:
-        print(f"railwear wear: {exc}", file=sys.stderr)
-        if hasattr(f, "close"):
-            f.close()
-        return 2
-    n_runs = len(runs)  # the forecast's own simulations; the check's are counted apart
-    try:
+        n_runs = len(runs)  # the forecast's own simulations; the check's are counted apart
         if halved is not None:
             if args.verbose:
                 print("step check: the same forecast at half the step", file=sys.stderr)
             try:
-                check = step_check(pred, halved.run(f), halved.options, halved.evaluations)
+                check = step_check(pred, halved.run(f), halved.options)
             except (ValueError, ArithmeticError) as exc:  # the forecast stands; its check could not be made
                 check = {"converged": False, "reason": f"the forecast at half the step failed: {exc}"}
             check["simulations"] = len(runs) - n_runs
+    except (ValueError, ArithmeticError) as exc:
+        print(f"railwear wear: {exc}", file=sys.stderr)
+        return 2
     finally:
         if hasattr(f, "close"):
             f.close()
@@ -189,7 +186,7 @@ STEP_CHECK_TOLERANCE_MM = 0.1
 STEP_CHECK_MEASURES = ("flange_thickness_mm", "flange_height_mm", "qr_mm")
 
 
-def step_check(pred, halved, halved_options, evaluations: int) -> dict:
+def step_check(pred, halved, halved_options) -> dict:
     """How much halving the mileage step moves the forecast: per wheel measure (Sd, Sh, qR), the
     largest difference between ``pred`` and ``halved`` (the same forecast at half the step) at the
     report mileages both reached, with where it is. ``converged`` when both runs ended alike (the
@@ -237,7 +234,7 @@ def step_check(pred, halved, halved_options, evaluations: int) -> dict:
         "reason": reason,
         "halved_outcome": halved.outcome,
         "halved_out_of_service_km": halved.out_of_service_km,
-        "halved_evaluations": int(evaluations),
+        "halved_evaluations": int(halved.load_case_calls),
     }
 
 

@@ -69,6 +69,7 @@ from . import curves
 from .kik_piotrowski import VIRTUAL_PENETRATION_FACTOR, band_work, deposit_band, deposit_point
 from .laws import DEFAULT_WEAR_LAW, WearLaw, get_wear_law, no_patch_rate
 from .patch import (
+    CACHE_WITH_LAW_KERNEL,
     energy_patch_elements,
     fastsim_patch_elements,
     node_widths,
@@ -227,11 +228,7 @@ def strip_fractions(nx: int, ny: int) -> np.ndarray:
     return per_strip / per_strip.sum()
 
 
-# not cached: numba keys its cache index on the argument types, and the wear law kernel passed
-# in is a dispatcher type holding a weak reference; re-saving an index that another process
-# wrote (another law) can meet a dead one and fail with "ReferenceError: underlying object has
-# vanished" (seen on a fresh clone, two test lanes). Compiled once per process and law instead.
-@njit(cache=False)
+@njit(cache=CACHE_WITH_LAW_KERNEL)
 def _accumulate_energy(kernel, params, rail_kernel, rail_params, density, rail_density,
                        s_w, s_r, a, b, n_force, tg, xix, xiy, phi, speed, ds, radius,
                        nodes_w, nodes_r, nx, ny, orient_w, orient_r, scale, rail_scale,

@@ -30,6 +30,13 @@ import math
 import numpy as np
 from numba import njit
 
+#: numba's on-disk cache for the kernels that take a wear law's kernel as an argument (here,
+#: :mod:`.slipfield`, :mod:`.loadcase`): off. numba keys its cache index on the argument types,
+#: and a law kernel's dispatcher type holds a weak reference; re-saving an index that another
+#: process wrote (another law) can meet a dead one and fail with "ReferenceError: underlying object
+#: has vanished" (seen on a fresh clone, two test lanes). They compile once per process and law.
+CACHE_WITH_LAW_KERNEL = False
+
 
 @njit(cache=True)
 def energy_patch_elements(semi_axis_a, semi_axis_b, wear_number, creepage_longitudinal, creepage_lateral, spin,
@@ -96,11 +103,7 @@ def energy_patch_elements(semi_axis_a, semi_axis_b, wear_number, creepage_longit
     return y_strip, dy, dx, shape, dens, slide
 
 
-# not cached: numba keys its cache index on the argument types, and the wear law kernel passed
-# in is a dispatcher type holding a weak reference; re-saving an index that another process
-# wrote (another law) can meet a dead one and fail with "ReferenceError: underlying object has
-# vanished" (seen on a fresh clone, two test lanes). Compiled once per process and law instead.
-@njit(cache=False)
+@njit(cache=CACHE_WITH_LAW_KERNEL)
 def strip_depths(kernel, params, pressure, wear_density, sliding_speed, dx, dy, nx, ny, density):
     """Depth per passage of each strip [m] and the patch mass rate per metre rolled [kg/m].
 

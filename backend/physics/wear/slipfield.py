@@ -45,7 +45,7 @@ from backend.physics.contact.fastsim import traction_step
 from backend.physics.contact.kalker import KALKER_TABLE_A_GT_B, KALKER_TABLE_A_LT_B, kalker_coefficients_tuple
 
 from .kik_piotrowski import MAX_HALF_WIDTH, _deposit_at, band_fill
-from .patch import deposit, strip_depths
+from .patch import CACHE_WITH_LAW_KERNEL, deposit, strip_depths
 
 #: wheel and rail steel, the dynamics' contact model's values (``solver.profile_contact``:
 #: E = 210 GPa, ν = 0.28); G = E / (2 (1 + ν))
@@ -167,11 +167,7 @@ def slip_field_work(nx: int, nmax: int):
     return tuple(np.zeros(nmax) for _ in range(5)) + tuple(np.zeros(nmax * nx) for _ in range(4))
 
 
-# not cached: numba keys its cache index on the argument types, and the wear law kernel passed
-# in is a dispatcher type holding a weak reference; re-saving an index that another process
-# wrote (another law) can meet a dead one and fail with "ReferenceError: underlying object has
-# vanished" (seen on a fresh clone, two test lanes). Compiled once per process and law instead.
-@njit(cache=False)
+@njit(cache=CACHE_WITH_LAW_KERNEL)
 def accumulate_slip_field(kernel, params, rail_kernel, rail_params, density, rail_density,
                           s_w, s_r, a, b, n_force, tg, xix, xiy, phi, mu, speed, ds, radius,
                           nodes_w, nodes_r, nx, ny, orient_w, orient_r, scale, rail_scale,

@@ -423,17 +423,17 @@ def test_step_check_needs_both_runs_to_end_alike():
         rep = [{"mileage_km": km, "wheels": {"axle1_left": {"flange_thickness_mm": sd, "flange_height_mm": 28.0,
                                                             "qr_mm": 10.0}}} for km in reports]
         return SimpleNamespace(outcome=outcome, out_of_service_km=oos, steps_km=[5000.0, 5000.0],
-                               to_dict=lambda: {"reports": rep})
+                               load_case_calls=4, to_dict=lambda: {"reports": rep})
 
     opts = LoopOptions(to_km=10000.0, report_km=(10000.0,), step_km=2500.0, depth_step=None)
-    assert step_check(pred(), pred(sd=32.05), opts, 4)["converged"]
-    c = step_check(pred(), pred(sd=32.2), opts, 4)
+    assert step_check(pred(), pred(sd=32.05), opts)["converged"]
+    c = step_check(pred(), pred(sd=32.2), opts)
     assert not c["converged"] and "flange_thickness_mm of axle1_left by 0.200 mm at 10000 km" in c["reason"]
-    c = step_check(pred(), pred(outcome="out_of_service", oos=10000.0), opts, 4)
+    c = step_check(pred(), pred(outcome="out_of_service", oos=10000.0), opts)
     assert not c["converged"] and "at half the step out_of_service at 10000 km" in c["reason"]
-    c = step_check(pred("out_of_service", 4000.0, (4000.0,)), pred("out_of_service", 9500.0, (9500.0,)), opts, 4)
+    c = step_check(pred("out_of_service", 4000.0, (4000.0,)), pred("out_of_service", 9500.0, (9500.0,)), opts)
     assert not c["converged"] and "out of service at 4000 km, at half the step at 9500 km" in c["reason"]
-    c = step_check(pred("out_of_service", 4000.0, (4000.0,)), pred("out_of_service", 4500.0, (4500.0,)), opts, 4)
+    c = step_check(pred("out_of_service", 4000.0, (4000.0,)), pred("out_of_service", 4500.0, (4500.0,)), opts)
     assert not c["converged"] and c["reason"] == "the two runs share no report mileage"
 
 
