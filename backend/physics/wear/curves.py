@@ -137,14 +137,42 @@ def area_between(lat0, hei0, lat1, hei1) -> float:
     return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
 
 
-def clamp_backtracking(lateral, height, epsilon: float = 1e-8):
-    """Make lateral strictly increasing by moving back-tracking nodes forward to
-    ``previous + epsilon`` [m] (an overhang becomes a vertical face); heights unchanged."""
-    lat = np.array(lateral, dtype=float)
-    for i in range(1, lat.size):
-        if lat[i] <= lat[i - 1]:
-            lat[i] = lat[i - 1] + epsilon
-    return lat, np.asarray(height, dtype=float)
+def monotone_lateral(lateral, height, epsilon: float = 1e-8) -> np.ndarray:
+    """The nearest strictly increasing lateral to ``lateral`` [m], heights unchanged.
+
+    An offset profile whose nodes moved behind their neighbours (a face worn deeper below than
+    above it: an undercut, which a height(lateral) profile cannot hold) is made single-valued by
+    pooling adjacent violators (isotonic regression; Barlow, Bartholomew, Bremner & Brunk 1972,
+    "Statistical Inference under Order Restrictions"): each run of nodes that would overhang takes
+    the mean of its laterals weighted by the nodes' height extents. On a steep face the enclosed
+    area is Σ lateral × height extent, so the pooled wall carries the area the offset removed: the
+    face retreats by the mean wear of the run, not by the wear of its least worn node. Nodes of
+    one run are then spread ``epsilon`` [m] apart."""
+    lat = np.asarray(lateral, dtype=float)
+    hei = np.asarray(height, dtype=float)
+    ext = np.abs(np.gradient(hei)) + 1e-12  # height extent of each node [m] (>0: flat runs pool evenly)
+    means: list[float] = []
+    weights: list[float] = []
+    counts: list[int] = []
+    for x, w in zip(lat, ext, strict=True):
+        means.append(float(x))
+        weights.append(float(w))
+        counts.append(1)
+        while len(means) > 1 and means[-2] >= means[-1]:
+            w2 = weights[-2] + weights[-1]
+            m = (means[-2] * weights[-2] + means[-1] * weights[-1]) / w2
+            c = counts[-2] + counts[-1]
+            del means[-1], weights[-1], counts[-1]
+            means[-1], weights[-1], counts[-1] = m, w2, c
+    out = np.repeat(np.array(means), counts)
+    start = 0
+    for c in counts:
+        out[start:start + c] += (np.arange(c) - 0.5 * (c - 1)) * epsilon
+        start += c
+    for i in range(1, out.size):  # runs whose means lie within their own spread
+        if out[i] <= out[i - 1]:
+            out[i] = out[i - 1] + epsilon
+    return out
 
 
 def fill_gaps(lateral, height, max_spacing: float):

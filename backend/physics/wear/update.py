@@ -9,11 +9,13 @@ function of the arc length s) is
 2. applied by moving each node along its inward normal by its depth (the nodes follow the
    surface, so a worn flange face that grows steep stays resolved); a single-valued
    profile (strictly increasing lateral, as the profiles package's ``Profile``) stays
-   single-valued — a node that would move behind its neighbour (an overhanging flange face)
-   is put just in front of it, so the face becomes vertical there;
-3. the area enclosed between the old and the new polyline is brought onto ∫ depth ds (the
-   normal offset of a curved profile removes ∫ d ds − ½ ∫ κ d² ds: the applied depth is
-   rescaled, at most 4 times, until the two agree within 1e-4);
+   single-valued — where nodes would move behind their neighbours (a steep face worn deeper
+   below than above: an undercut) the run takes its mean lateral (``curves.monotone_lateral``),
+   so the face becomes vertical there and keeps the run's worn area;
+3. the area enclosed between the old polyline and its offset (before step 2 makes it
+   single-valued) is brought onto ∫ depth ds (the normal offset of a curved profile removes
+   ∫ d ds − ½ ∫ κ d² ds: the applied depth is rescaled, at most 4 times, until the two agree
+   within 1e-4);
 4. checked: the area enclosed between the old and the new polyline must equal ∫ depth ds,
    and that area times the circumference (wheel) or per passage (rail) must equal the worn
    volume the wear law produced (``volume_balance``) — within 1 %.
@@ -144,14 +146,18 @@ def apply_depth(profile, depth: np.ndarray, smoothing_length: float = DEFAULT_SM
     applied = sm
     for _ in range(4):
         new_lat, new_hei = curves.offset_by_depth(lat, hei, applied)
-        if curves.is_single_valued(lat) and not curves.is_single_valued(new_lat):
-            new_lat, new_hei = curves.clamp_backtracking(new_lat, new_hei)
+        # the offset itself, before it is made single-valued: the rescale corrects the curvature,
+        # and only that (on the made single-valued curve, a steep face's pooled nodes would make
+        # it multiply the depth of the nodes that can still move, up to ~150x on a vertical wall)
         area_geom = curves.area_between(lat, hei, new_lat, new_hei)
         if target <= 0 or area_geom <= 0 or abs(area_geom - target) <= 1e-4 * target:
             break
         # curvature makes a normal offset remove more (concave) or less (convex) than ∫ d ds:
         # rescale the applied depth so the profile change carries the worn area exactly
         applied = applied * (target / area_geom)
+    if curves.is_single_valued(lat) and not curves.is_single_valued(new_lat):
+        new_lat = curves.monotone_lateral(new_lat, new_hei)
+        area_geom = curves.area_between(lat, hei, new_lat, new_hei)
     ratio = float(np.max(applied) / np.max(sm)) if np.max(sm) > 0 else 1.0
     return ProfileUpdate(curves.with_arrays(profile, new_lat, new_hei, kind), sm, target, area_geom, ratio)
 

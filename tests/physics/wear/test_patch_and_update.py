@@ -115,6 +115,61 @@ def test_apply_depth_on_a_straight_line_is_exact():
     assert upd.geometric_area == pytest.approx(depth_area(lat, d), rel=1e-12)
 
 
+def _walled_wheel():
+    """A wheel-like polyline [m] whose flange face is a vertical wall from 24.8 to 10 mm above the
+    tread (lateral 8 mm, nodes 10 nm apart laterally, 0.2 mm in height): what repeated wear of a
+    steep face leaves once its nodes have been made single-valued."""
+    mm = 1e-3
+    x = np.linspace(0.0, 5.0, 26)
+    lat = list(x * mm)
+    hei = list(np.sqrt(1.0 - ((x - 5.0) / 5.0) ** 2) * 28.0 * mm)
+    for t in np.linspace(0.0, 1.0, 16)[1:]:
+        lat.append((5.0 + 3.0 * t) * mm)
+        hei.append((28.0 - 3.0 * t) * mm)
+    for k, h in enumerate(np.arange(24.8, 9.99, -0.2)):
+        lat.append(8.0 * mm + (k + 1) * 1e-8)
+        hei.append(h * mm)
+    for t in np.linspace(0.0, 1.0, 21)[1:]:
+        lat.append((8.0 + 4.0 * t) * mm + 1e-6)
+        hei.append((10.0 - 10.0 * t) * mm)
+    for xx in np.arange(12.2, 40.01, 0.2):
+        lat.append(xx * mm)
+        hei.append(0.0)
+    return np.array(lat), np.array(hei)
+
+
+def test_wear_of_a_vertical_wall_moves_no_node_further_than_its_depth():
+    """A worn vertical flange face (the wear deeper at 15 mm than at the wall's top, as a rail's
+    gauge corner wears it) moves no node by more than the largest applied depth, keeps the worn
+    area (within the 1e-3 of the pooled wall's 10 nm node spread) and stays single-valued. The
+    update used to make the wall single-valued first and then rescale the depth to the worn area:
+    the nodes that could still move took it all, 107 µm for a 18 µm depth (rescale ×155)."""
+    lat, hei = _walled_wheel()
+    assert curves.is_single_valued(lat)
+    wall = (lat > 7.9e-3) & (lat < 8.1e-3)
+    depth = np.where(wall, 20e-6 * np.exp(-0.5 * ((hei - 15e-3) / 2e-3) ** 2), 0.0)
+    upd = apply_depth((lat, hei), depth, smoothing_length=1e-3)
+    new_lat, new_hei = curves.as_arrays(upd.profile)
+    move = np.hypot(new_lat - lat, new_hei - hei)
+    assert curves.is_single_valued(new_lat)
+    assert move.max() <= 1.001 * upd.depth.max(), (move.max(), upd.depth.max())
+    assert upd.curvature_rescale == pytest.approx(1.0, abs=0.01)
+    assert upd.geometric_error < 1e-3
+
+
+def test_monotone_lateral_pools_an_overhang_by_height():
+    """Isotonic regression of an overhanging run (Barlow et al. 1972): strictly increasing, the
+    already increasing nodes untouched, and Σ lateral × height extent of the run kept (its area
+    on a vertical face)."""
+    hei = np.array([5.0, 4.0, 3.0, 2.0, 1.0, 0.0]) * 1e-3
+    lat = np.array([0.0, 1.0, 0.6, 0.2, 2.0, 3.0]) * 1e-3  # nodes 2, 3 moved behind node 1
+    out = curves.monotone_lateral(lat, hei, epsilon=1e-9)
+    assert curves.is_single_valued(out)
+    np.testing.assert_allclose(out[[0, 4, 5]], lat[[0, 4, 5]], atol=0.0)
+    np.testing.assert_allclose(out[1:4], 0.6e-3, atol=2e-9)  # the run's mean (equal height extents)
+    np.testing.assert_array_equal(curves.monotone_lateral(np.sort(lat), hei), np.sort(lat))
+
+
 def test_node_widths_sum_to_length():
     s = np.array([0.0, 0.1, 0.3, 0.6, 1.0])
     assert node_widths(s).sum() == pytest.approx(1.0)
