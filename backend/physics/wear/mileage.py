@@ -50,7 +50,7 @@ DEFAULT_REPORT_KM = (30000.0, 60000.0, 90000.0)
 
 # Version of the wear model's results, stored with every prediction (``to_dict``) so that a
 # forecast kept for years says which model made it. Raise it when a change moves results.
-WEAR_MODEL_VERSION = 3
+WEAR_MODEL_VERSION = 4
 WEAR_MODEL_HISTORY = {
     1: "Ding2022 eq. 7 read as micrograms per metre "
        "rolled, about 24.5 times less wear than the current reading; in reverse runs each wheel's rail wear was "
@@ -62,7 +62,12 @@ WEAR_MODEL_HISTORY = {
        "start transient added flange wear (main-line example: 1.06 instead of 0.68 mm of flange-face wear at "
        "90 000 km on the leading outer wheels). Re-run the forecast.",
     3: "as version 2, with the irregularity fading in over the 10 m ahead of each "
-       "load case's own start.",
+       "load case's own start; but where a steep flange face wore deeper below than above, its nodes were clamped "
+       "forward to a vertical wall before the depth was rescaled to the worn area, and the rescale gave the clamped "
+       "nodes' area to the nodes still free to move (up to ~150 times their depth): on the LIM metro line one "
+       "200 km step at 55 200 km wore a flange face 2.84 mm back. Re-run the forecast.",
+    4: "as version 3, with an overhanging face made single-valued after the rescale by pooling its run of "
+       "nodes to their mean lateral (the run keeps its worn area).",
 }
 INTEGRATORS = ("euler", "heun")
 #: Arc length [m] by which a load case's contact band is widened on either side when its rates

@@ -232,11 +232,12 @@ def test_a_wheel_worn_past_the_model_range_stops_the_prediction(s1002, rail60):
 def test_stored_predictions_carry_the_wear_model_version():
     """A forecast kept for years says which model made it: ``to_dict`` records the version;
     a result stored before versions were recorded (no key) is version 1, the μg/m reading of
-    Ding2022 eq. 7 (24.5x less wear), and is flagged as not current; so is version 2, whose
-    mid-line load cases started on full irregularity."""
+    Ding2022 eq. 7 (24.5x less wear), and is flagged as not current; so are version 2, whose
+    mid-line load cases started on full irregularity, and version 3, whose steep faces were
+    clamped to a wall before the area rescale."""
     from backend.physics.wear.mileage import WEAR_MODEL_HISTORY, WEAR_MODEL_VERSION, wear_model_status
 
-    assert WEAR_MODEL_VERSION == max(WEAR_MODEL_HISTORY) == 3
+    assert WEAR_MODEL_VERSION == max(WEAR_MODEL_HISTORY) == 4
     old = wear_model_status({"forecast": {}, "max_balance_error": 0.0})
     assert old["wear_model_version"] == 1 and old["wear_model_current"] is False
     assert "24.5" in old["wear_model_note"] and "re-run" in old["wear_model_note"]
@@ -244,6 +245,9 @@ def test_stored_predictions_carry_the_wear_model_version():
     two = wear_model_status({"wear_model_version": 2})
     assert two["wear_model_current"] is False and "irregularity" in two["wear_model_note"]
     assert "Re-run" in two["wear_model_note"]
+    # version 3: a steep face clamped to a wall before the area rescale
+    three = wear_model_status({"wear_model_version": 3})
+    assert three["wear_model_current"] is False and "clamped" in three["wear_model_note"]
     now = wear_model_status({"wear_model_version": WEAR_MODEL_VERSION})
     assert now["wear_model_current"] is True and now["wear_model_note"] == WEAR_MODEL_HISTORY[WEAR_MODEL_VERSION]
     assert wear_model_status(None)["wear_model_version"] is None
