@@ -119,3 +119,63 @@ def test_auto_tables_branch_only_the_pairs_whose_one_slot_table_jumps():
     lowest, _ = S._contact(one, 4, None, None, p)
     assert int(lowest.cp[L.CP_K_POINTS]) == 1
     assert lowest.jumps and lowest.jumps[0]["jump_mm"] > 20.0
+
+
+def _spin_buffer(points):
+    """A one-wheelset contact buffer with ``points``: (N, r, f11, f22, f23, cx, cy, spin, n0y, μ)."""
+    from backend.physics.solver.kernel import common as C
+
+    cb = np.zeros((1, max(len(points), 1), C.NCB))
+    cols = (C.CB_N, C.CB_RR, C.CB_F11, C.CB_F22, C.CB_F23, C.CB_CX, C.CB_CY, C.CB_SPIN, C.CB_N0Y, C.CB_MU)
+    for i, p in enumerate(points):
+        for c, x in zip(cols, p, strict=True):
+            cb[0, i, c] = x
+    return cb
+
+
+def _solve(cb, npt, v):
+    from backend.physics.solver.kernel import common as C
+    from backend.physics.solver.kernel.contact import pitch_moment, saturated_spin
+
+    f11, rr, cx = cb[0, :npt, C.CB_F11], cb[0, :npt, C.CB_RR], cb[0, :npt, C.CB_CX]
+    den = float(np.sum(f11 * rr * rr))
+    dom = saturated_spin(cb, 0, npt, v, -v * float(np.sum(f11 * rr * cx)) / den, den)
+    g, cap = pitch_moment(cb, 0, npt, v, dom)
+    loaded = (cb[0, :npt, C.CB_N] > 0) & (cb[0, :npt, C.CB_MU] > 0) & (f11 > 0)
+    zeros = -cx[loaded] * v / rr[loaded]  # the spin that zeroes each loaded point's cx
+    return dom, g, cap, zeros.min(), zeros.max()
+
+
+def test_spin_stays_between_the_points_creepage_zeros_where_every_force_saturates():
+    """A lightly loaded point in full slip beside a loaded tread point: at the linear solution both
+    forces saturate the same way and Σ r Fx is flat at −Σ r μ N, so a secant step from there went
+    to 995 399 rad/s (a longitudinal creepage of 10⁵: in the LIM line's wear forecast one such
+    step in a yard run put 29 mm of wear on a wheel). The root lies between the spins that zero
+    the points' creepages (each r Fx has the sign of −cx); it is found there to the tolerance."""
+    cb = _spin_buffer([(17.24, 0.3484, 5.683e6, 2252.5, -544.5, 0.35108, 0.050259, 0.17357, -0.72827, 0.47102),
+                       (113570.0, 0.35349, 3.2535e6, 24171.0, -19864.0, 0.0037399, 0.016007, -0.11265, -0.54773,
+                        0.37119)])
+    dom, g, cap, lo, hi = _solve(cb, 2, 7.6467)
+    assert lo <= dom <= hi, (dom, lo, hi)
+    assert abs(g) <= SPIN_TOLERANCE * cap
+
+
+def test_spin_is_found_within_its_bracket_for_random_contacts():
+    """2 000 random wheelsets of 2–4 points (loads 0–120 kN, some of a few N; Kalker coefficients
+    10–3·10⁷ N; creepages up to 0.2, spin up to 20 1/m; speeds 0.5–30 m/s): the spin always lies
+    between the points' creepage zeros and zeroes Σ r Fx to SPIN_TOLERANCE · Σ r μ N."""
+    rng = np.random.default_rng(23)
+    for _ in range(2000):
+        npt = int(rng.integers(2, 5))
+        pts = []
+        for _ in range(npt):
+            load = rng.uniform(0, 120e3) if rng.random() > 0.1 else rng.uniform(0, 500)
+            pts.append((load, rng.uniform(0.34, 0.39), 10 ** rng.uniform(1, 7.5), 10 ** rng.uniform(1, 7.5),
+                        10 ** rng.uniform(2, 5) * rng.choice([-1, 1]), rng.normal(0, 0.02) * 10 ** rng.uniform(-2, 1),
+                        rng.normal(0, 0.05), rng.normal(0, 2) * 10 ** rng.uniform(-1, 1), rng.uniform(-1, 1),
+                        rng.uniform(0.1, 0.5)))
+        v = float(rng.uniform(0.5, 30))
+        dom, g, cap, lo, hi = _solve(_spin_buffer(pts), npt, v)
+        margin = 1e-9 * max(1.0, abs(lo), abs(hi))
+        assert lo - margin <= dom <= hi + margin, (pts, v, dom, lo, hi)
+        assert abs(g) <= SPIN_TOLERANCE * cap * (1 + 1e-9), (pts, v, g / cap)

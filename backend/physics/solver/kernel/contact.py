@@ -318,43 +318,50 @@ def saturated_spin(cbuf, w, npt, v, dom, den):
     linear forces; where Shen–Hedrick–Elkins saturates them unevenly (a flange point whose
     lateral creepage uses up its adhesion beside unsaturated tread points) the saturated pitch
     moment stays far from zero and the wheelset would carry a braking or driving creep force its
-    free spin cannot carry. Σ r Fx is non-increasing in dom (each Fx is, as its cx grows), so a
-    secant iteration from the linear solution, bisecting once it has bracketed the root and a
-    secant step leaves the bracket, finds the root to SPIN_TOLERANCE · Σ r μ N.
+    free spin cannot carry. Σ r Fx is non-increasing in dom (each Fx is, as its cx grows), and
+    each point's r Fx has the sign of −cx: at the smallest dom that zeroes a loaded point's cx
+    every cx is ≤ 0 and Σ r Fx ≥ 0, at the largest every cx is ≥ 0 and Σ r Fx ≤ 0. The root lies
+    between them. A secant iteration from the linear solution, bisecting where a step leaves
+    that bracket (narrowed by every iterate), finds it to SPIN_TOLERANCE · Σ r μ N. Without the
+    bracket, a step from a point where every force is saturated the same way (Σ r Fx flat at
+    ∓Σ r μ N) could leave for 10⁶ rad/s.
     """
     g0, cap = pitch_moment(cbuf, w, npt, v, dom)
     tol = SPIN_TOLERANCE * cap
     if abs(g0) <= tol or cap <= 0.0:
         return dom
+    lo = math.inf
+    hi = -math.inf
+    for ip in range(npt):
+        if cbuf[w, ip, CB_N] > 0.0 and cbuf[w, ip, CB_MU] > 0.0 and cbuf[w, ip, CB_F11] > 0.0:
+            d = -cbuf[w, ip, CB_CX] * v / cbuf[w, ip, CB_RR]
+            lo = min(lo, d)
+            hi = max(hi, d)
+    if not (lo < hi):  # one zero of every cx: the root
+        return lo if lo == hi else dom
+    if lo < dom < hi:  # the linear solution narrows it
+        if g0 > 0.0:
+            lo = dom
+        else:
+            hi = dom
     # first step with the linear slope −den / v (the saturated slope is smaller in magnitude)
     a = dom
     ga = g0
     b = dom + ga * v / den
+    if not (lo < b < hi):
+        b = 0.5 * (lo + hi)
     gb, _ = pitch_moment(cbuf, w, npt, v, b)
-    lo = 0.0
-    hi = 0.0
-    have = False
-    if ga * gb < 0.0:
-        lo, hi, have = min(a, b), max(a, b), True
-    for _ in range(30):
+    for _ in range(40):
         if abs(gb) <= tol:
             return b
-        if gb != ga:
-            c = b - gb * (b - a) / (gb - ga)
+        if gb > 0.0:  # g non-increasing: the root lies above b
+            lo = max(lo, b)
         else:
-            c = b + gb * v / den
-        if have and not (lo < c < hi):
+            hi = min(hi, b)
+        c = b - gb * (b - a) / (gb - ga) if gb != ga else 0.5 * (lo + hi)
+        if not (lo < c < hi):
             c = 0.5 * (lo + hi)
-        if not have and (c - b) * gb < 0.0:  # a step against the root's side: the linear slope
-            c = b + gb * v / den
         gc, _ = pitch_moment(cbuf, w, npt, v, c)
-        if gc * gb < 0.0:
-            lo, hi, have = min(b, c), max(b, c), True
-        elif have:
-            if gc > 0.0:  # g decreasing: the root lies above c
-                lo = max(lo, c)
-            else:
-                hi = min(hi, c)
         a, ga, b, gb = b, gb, c, gc
     return b
 
