@@ -142,33 +142,21 @@ def monotone_lateral(lateral, height, epsilon: float = 1e-8) -> np.ndarray:
 
     An offset profile whose nodes moved behind their neighbours (a face worn deeper below than
     above it: an undercut, which a height(lateral) profile cannot hold) is made single-valued by
-    pooling adjacent violators (isotonic regression; Barlow, Bartholomew, Bremner & Brunk 1972,
-    "Statistical Inference under Order Restrictions"): each run of nodes that would overhang takes
+    pooling adjacent violators (isotonic regression, ``scipy.optimize.isotonic_regression``;
+    Barlow, Bartholomew, Bremner & Brunk 1972, "Statistical Inference under Order
+    Restrictions"): each run of nodes that would overhang takes
     the mean of its laterals weighted by the nodes' height extents. On a steep face the enclosed
     area is Σ lateral × height extent, so the pooled wall carries the area the offset removed: the
     face retreats by the mean wear of the run, not by the wear of its least worn node. Nodes of
     one run are then spread ``epsilon`` [m] apart."""
+    from scipy.optimize import isotonic_regression  # only where a face overhangs: not at import
+
     lat = np.asarray(lateral, dtype=float)
-    hei = np.asarray(height, dtype=float)
-    ext = np.abs(np.gradient(hei)) + 1e-12  # height extent of each node [m] (>0: flat runs pool evenly)
-    means: list[float] = []
-    weights: list[float] = []
-    counts: list[int] = []
-    for x, w in zip(lat, ext, strict=True):
-        means.append(float(x))
-        weights.append(float(w))
-        counts.append(1)
-        while len(means) > 1 and means[-2] >= means[-1]:
-            w2 = weights[-2] + weights[-1]
-            m = (means[-2] * weights[-2] + means[-1] * weights[-1]) / w2
-            c = counts[-2] + counts[-1]
-            del means[-1], weights[-1], counts[-1]
-            means[-1], weights[-1], counts[-1] = m, w2, c
-    out = np.repeat(np.array(means), counts)
-    start = 0
-    for c in counts:
-        out[start:start + c] += (np.arange(c) - 0.5 * (c - 1)) * epsilon
-        start += c
+    ext = np.abs(np.gradient(np.asarray(height, dtype=float))) + 1e-12  # height extent [m] (>0: flat runs pool evenly)
+    fit = isotonic_regression(lat, weights=ext, increasing=True)
+    out = np.array(fit.x, dtype=float)
+    for start, stop in zip(fit.blocks[:-1], fit.blocks[1:], strict=True):
+        out[start:stop] += (np.arange(stop - start) - 0.5 * (stop - start - 1)) * epsilon
     for i in range(1, out.size):  # runs whose means lie within their own spread
         if out[i] <= out[i - 1]:
             out[i] = out[i - 1] + epsilon
