@@ -62,12 +62,15 @@ WEAR_MODEL_HISTORY = {
        "start transient added flange wear (main-line example: 1.06 instead of 0.68 mm of flange-face wear at "
        "90 000 km on the leading outer wheels). Re-run the forecast.",
     3: "as version 2, with the irregularity fading in over the 10 m ahead of each "
-       "load case's own start; but where a steep flange face wore deeper below than above, its nodes were clamped "
-       "forward to a vertical wall before the depth was rescaled to the worn area, and the rescale gave the clamped "
-       "nodes' area to the nodes still free to move (up to ~150 times their depth): on the LIM metro line one "
-       "200 km step at 55 200 km wore a flange face 2.84 mm back. Re-run the forecast.",
-    4: "as version 3, with an overhanging face made single-valued after the rescale by pooling its run of "
-       "nodes to their mean lateral (the run keeps its worn area).",
+       "load case's own start; but where every creep force of a wheelset saturated the same way, the quasi-static "
+       "spin could be solved to ~1e6 rad/s, giving one recorded sample a creepage of ~1e5 and a wear number of "
+       "~1e9 N (on the LIM metro line single 200 km steps wore flange faces 2.84 mm back, or 10 mm into a tread, "
+       "from one yard run); and where a steep flange face wore deeper below than above, its nodes were clamped "
+       "forward to a vertical wall before the depth was rescaled to the worn area, which can give the clamped "
+       "nodes' area to the nodes still free to move. Re-run the forecast.",
+    4: "as version 3, with the quasi-static spin kept between the spins that zero the points' creepages, and an "
+       "overhanging face made single-valued after the rescale by pooling its run of nodes to their mean lateral "
+       "(the run keeps its worn area).",
 }
 INTEGRATORS = ("euler", "heun")
 #: Arc length [m] by which a load case's contact band is widened on either side when its rates
