@@ -1457,9 +1457,14 @@ def _stable_argsort(d, m):
 # each node of a table is searched on its own, so a wheel on a rail gives the same raw table on
 # either side of a wheelset, mirrored in y and ψ: a wheel running a section one way is on the
 # left rail and the other way on the right. Raw tables are kept by (prepared wheel, prepared
-# rail, local frame, local grid, ψ), on the local grid in ascending order, for the other side and
+# rail, local frame, local grid, |ψ|), on the local grid in ascending order, for the other side and
 # the other direction to reuse, the oldest dropped first: 720 tables of the default grid (301
-# shifts, 3 points) are about 64 MB a process, 40 worn wheel–rail pairs of 18 ψ rows.
+# shifts, 3 points) are about 64 MB a process, 80 worn wheel–rail pairs of 9 |ψ| rows.
+# At zero roll and the reference axle height a yaw of −ψ is the mirror image of +ψ in the
+# longitudinal direction (the wheel is a surface of revolution about its axle, the rail is
+# prismatic): every point is the same but for the sign of its longitudinal position and lead.
+# So only |ψ| is searched (the kernel's −ψ results equal the mirrored +ψ ones bit for bit:
+# tests/physics/contact/test_yaw_points.py).
 _RAW_TABLES: OrderedDict = OrderedDict()
 _RAW_TABLES_MAX = 720
 
@@ -1470,7 +1475,8 @@ def _raw_wheel_table(track, side, ys, psi, max_points, window, prominence):
     local = s * np.asarray(ys, dtype=np.float64)
     flip = local.size > 1 and local[0] > local[-1]
     grid = np.ascontiguousarray(local[::-1] if flip else local) + 0.0  # −0.0 → 0.0: one key per grid
-    key = (id(sd.wheel), id(sd.rail), sd.geo.tobytes(), grid.tobytes(), float(s * psi), int(max_points),
+    psi_local = float(s * psi)
+    key = (id(sd.wheel), id(sd.rail), sd.geo.tobytes(), grid.tobytes(), abs(psi_local), int(max_points),
            float(window), float(prominence))
     hit = _RAW_TABLES.get(key)
     # the entry holds its prepared profiles, so their ids stay theirs while it is kept
@@ -1480,7 +1486,7 @@ def _raw_wheel_table(track, side, ys, psi, max_points, window, prominence):
     else:
         res = np.zeros((grid.size, max_points * NFIELD))
         nres = np.zeros(grid.size, dtype=np.int64)
-        _wheel_table_kernel(grid, s * psi, sd.wheel.lateral, sd.wheel.height, sd.wheel.curvature, sd.rail.lateral,
+        _wheel_table_kernel(grid, abs(psi_local), sd.wheel.lateral, sd.wheel.height, sd.wheel.curvature, sd.rail.lateral,
                             sd.rail.height, sd.rail.angle, sd.rail.curvature, sd.geo, max_points, window, prominence,
                             res, nres)
         _RAW_TABLES[key] = (sd.wheel, sd.rail, res, nres)
@@ -1490,6 +1496,9 @@ def _raw_wheel_table(track, side, ys, psi, max_points, window, prominence):
         res, nres = res[::-1], nres[::-1]
     raw = res.reshape(grid.size, max_points, NFIELD).copy()  # the caller's: the kept table stays
     nres = nres.copy()
+    if psi_local < 0.0:  # the mirror image of the |ψ| search (+ 0.0: no −0.0 from empty slots)
+        raw[:, :, F_X_TRACK] = -raw[:, :, F_X_TRACK] + 0.0
+        raw[:, :, F_LEAD] = -raw[:, :, F_LEAD] + 0.0
     if s < 0:
         raw[:, :, F_Y_TRACK] *= -1.0
     return raw, nres

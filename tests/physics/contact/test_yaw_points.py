@@ -224,3 +224,71 @@ def test_search_and_tables_name_wheel_rail_side_and_range_for_bad_yaw_or_nan(tra
         rigid_contact_table(track, y_max=0.002, step=1e-3, yaw=math.nan)
     with pytest.raises(ContactInputError, match=r"left wheel 'S1002' on rail '60E1': yaw_max must be in \(0, 100\]"):
         wheel_rail_yaw_table(track, "left", y_max=0.002, step=1e-3, yaw_max=0.2, yaw_step=0.1)
+
+
+def _kernel_rows(track, side, ys, psi):
+    """The lowest-point kernel itself at the side's local ψ (no table cache, no mirror)."""
+    from backend.physics.contact import geometry as G
+
+    sd = track._sides[side]
+    s = 1.0 if side == "right" else -1.0
+    grid = np.ascontiguousarray(s * ys[::-1] if s < 0 else ys) + 0.0
+    res = np.zeros((grid.size, 3 * NFIELD))
+    nres = np.zeros(grid.size, dtype=np.int64)
+    G._wheel_table_kernel(grid, s * psi, sd.wheel.lateral, sd.wheel.height, sd.wheel.curvature, sd.rail.lateral,
+                          sd.rail.height, sd.rail.angle, sd.rail.curvature, sd.geo, 3, 2e-3, 5e-5, res, nres)
+    raw = res.reshape(grid.size, 3, NFIELD)
+    if s < 0:
+        raw, nres = raw[::-1].copy(), nres[::-1]
+        raw[:, :, G.F_Y_TRACK] *= -1.0
+    return raw, nres
+
+
+@pytest.mark.parametrize("wheel", ["S1002", "heavy-haul worn"])
+def test_negative_yaw_rows_are_the_mirrored_search(s1002, rail_60e1, wheel):
+    """The tables search only |ψ|: at zero roll and the reference axle height the wheelset at −ψ is the
+    mirror image of the one at +ψ in the longitudinal direction (a surface of revolution on a prismatic
+    rail), so every point is the same but for the sign of its longitudinal position and lead. The
+    mirrored rows must equal the kernel's own search at −ψ exactly, on both sides, for the standard wheel
+    and for the measured worn heavy-haul wheel (tests/data/README.md), whose flange touches at the
+    larger yaws."""
+    from pathlib import Path
+
+    from backend.physics.contact import geometry as G
+    from backend.physics.profiles import read_profile
+
+    w = s1002 if wheel == "S1002" else read_profile(Path(__file__).resolve().parents[2] / "data" / "measured"
+                                                    / "worn_high_mileage.prw")
+    track = G.WheelsetTrack(w, w, rail_60e1, rail_60e1, gauge=1.435, measuring_depth=0.014, inclination="1:40",
+                            flange_back=1.360, wheel_radius=0.365)
+    ys = G._shift_grid(0.012 if JIT_DISABLED else 0.02, 1e-3 if JIT_DISABLED else 2e-4)
+    for side in ("left", "right"):
+        for psi in (0.005, 0.04):
+            for signed in (psi, -psi):
+                raw, nres = G._raw_wheel_table(track, side, ys, signed, 3, 2e-3, 5e-5)
+                ref, nref = _kernel_rows(track, side, ys, signed)
+                assert np.array_equal(nres, nref), (side, signed)
+                assert np.array_equal(raw, ref), (side, signed, np.abs(raw - ref).max(axis=(0, 1)))
+                if signed < 0:  # the flange leads the other way
+                    k = nres > 0
+                    assert np.abs(raw[k, 0, G.F_LEAD]).max() > 0.0
+
+
+def test_yaw_table_searches_each_absolute_yaw_once(s1002, rail_60e1, monkeypatch):
+    """A (y, ψ) table over ±ψ_max runs the lowest-point kernel once per |ψ| row: 5 of the 9 rows of
+    ±20 mrad at 5 mrad (the others are the mirrored searches of the test above)."""
+    from backend.physics.contact import geometry as G
+
+    track = G.WheelsetTrack(s1002, s1002, rail_60e1, rail_60e1, gauge=1.435, measuring_depth=0.014,
+                            inclination="1:40", flange_back=1.360, wheel_radius=0.365)
+    calls: list[float] = []
+    kernel = G._wheel_table_kernel
+
+    def counted(grid, psi_local, *args):
+        calls.append(psi_local)
+        return kernel(grid, psi_local, *args)
+
+    monkeypatch.setattr(G, "_wheel_table_kernel", counted)
+    G._RAW_TABLES.clear()
+    wheel_rail_yaw_table(track, "right", y_max=Y_MAX, step=SHIFT_STEP, yaw_max=0.02, yaw_step=0.005)
+    assert sorted(calls) == pytest.approx([0.0, 0.005, 0.01, 0.015, 0.02], abs=1e-15)
