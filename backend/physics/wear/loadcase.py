@@ -162,6 +162,7 @@ class ContactSeries:
             raise ContactSeriesError(f"{source}: speed/distance_step must be finite and distance_step >= 0")
         if orientation is not None and orientation not in (1.0, -1.0):
             raise ContactSeriesError(f"{source}: orientation must be +1 or -1, got {orientation!r}")
+        _check_creepages(data, distance_step, axle, side, source)
         return cls(int(axle), side, speed, distance_step, data, None if orientation is None else float(orientation))
 
     @property
@@ -174,6 +175,34 @@ class ContactSeries:
         if name in ("spin_moment", "penetration"):
             return np.zeros_like(self.channels["normal_force"])
         raise KeyError(name)
+
+
+#: largest translational creepage a loaded contact may carry [–]. Creepage is the slip velocity over
+#: the rolling speed (Kalker 1967; Johnson 1985, "Contact Mechanics", §8.1): a braked wheel that locks
+#: reaches |ξ| = 1, and a wheel that is neither driven nor braked (the LIM car's wheels carry no
+#: traction) stays far below it (this model's saturated contacts in the R 65 m yard curves: 0.11–0.12).
+#: Beyond it a recording is wrong (from the dynamics: a solver fault), and its frictional work would be
+#: deposited as wear.
+MAX_CREEPAGE = 1.0
+
+
+def _check_creepages(data: Mapping[str, np.ndarray], distance_step: np.ndarray, axle: int, side: str,
+                     source: str) -> None:
+    """Refuse loaded samples whose creepages are not finite or beyond :data:`MAX_CREEPAGE`, naming the
+    wheel, the sample, its distance into the run and the value."""
+    loaded = np.nan_to_num(data["normal_force"], nan=0.0) > 0.0
+    for name, label in (("creepage_longitudinal", "longitudinal"), ("creepage_lateral", "lateral")):
+        value = data[name]
+        bad = loaded & ~(np.abs(value) <= MAX_CREEPAGE)
+        if bad.any():
+            i, c = (int(v) for v in np.argwhere(bad)[0])
+            at = float(np.sum(distance_step[:i]))
+            raise ContactSeriesError(
+                f"{source}: axle {axle} {side}, sample {i} ({at:.1f} m into the run), contact {c} at "
+                f"{data['normal_force'][i, c] / 1e3:.1f} kN: {label} creepage {value[i, c]:.4g} is not physical "
+                f"(|ξ| ≤ {MAX_CREEPAGE:g}: no wheel slides faster than it rolls); {int(bad.sum())} loaded "
+                f"sample(s) of this wheel are beyond it. The recording is wrong there; no wear is computed "
+                f"from it")
 
 
 @dataclass

@@ -195,6 +195,30 @@ def test_contact_series_errors():
     assert s.distance_step[0] == pytest.approx(0.02)
 
 
+def test_a_loaded_sample_beyond_the_creepage_bound_is_refused():
+    """|ξ| ≤ 1 for a wheel that is neither driven nor braked (creepage = slip velocity over rolling speed;
+    Johnson 1985, "Contact Mechanics", §8.1): the quasi-static spin excursion of model version 3 recorded
+    a loaded yard sample at ξ = −2.3e5 with 3.1 kN of saturated creep force, whose Tγ of 1.7e9 N wore a
+    wheel 29 mm in one pass. Such a sample (and a NaN) is refused with the wheel, the sample, its distance
+    into the run and the value; the same value on an unloaded point (no force, no wear) is accepted."""
+    ch = _channels()
+    ch["creepage_longitudinal"] = ch["creepage_longitudinal"].copy()
+    ch["creepage_longitudinal"][7] = -2.3e5
+    with pytest.raises(ContactSeriesError, match=r"axle 1 left, sample 7 \(3\.5 m into the run\), contact 0 at "
+                       r"60\.0 kN: longitudinal creepage -2\.3e\+05 is not physical"):
+        ContactSeries.from_channels(ch, axle=1, side="left", speed=np.full(N_SAMPLES, 10.0), distance_step=0.5)
+    ch = _channels()
+    ch["creepage_lateral"] = ch["creepage_lateral"].copy()
+    ch["creepage_lateral"][3] = np.nan
+    with pytest.raises(ContactSeriesError, match="sample 3 .*lateral creepage nan"):
+        ContactSeries.from_channels(ch, axle=2, side="right", speed=np.full(N_SAMPLES, 10.0), distance_step=0.5)
+    ch["normal_force"] = ch["normal_force"].copy()
+    ch["normal_force"][3] = 0.0
+    ch["creepage_lateral"][5] = -1.0  # a locked wheel: on the bound
+    s = ContactSeries.from_channels(ch, axle=2, side="right", speed=np.full(N_SAMPLES, 10.0), distance_step=0.5)
+    assert s.n_contacts == 1
+
+
 class _FakeFastsim:
     """Object shaped like the contact helper's FASTSIM result (1-D centres, 2-D fields)."""
 
