@@ -293,11 +293,40 @@ def augment_table(table, young_modulus: float, poisson_ratio: float, points: np.
     """
     src = np.asarray(table.points if points is None else points, dtype=np.float64)
     shape = src.shape
-    pts = np.ascontiguousarray(src.reshape(-1, shape[-2], shape[-1]))
+    mirrors = _mirrored_rows(table, src)
+    rows = src if not mirrors else src[[j for j in range(shape[0]) if j not in mirrors]]
+    pts = np.ascontiguousarray(rows.reshape(-1, shape[-2], shape[-1]))
     angle = pts[:, :, G.F_ANGLE]
     aug = _augment(pts, np.cos(angle), np.sin(angle), effective_modulus(young_modulus, poisson_ratio),
                    float(poisson_ratio), KALKER_TABLE_A_LT_B, KALKER_TABLE_A_GT_B)
-    return aug.reshape(*shape[:-1], L.NTF)
+    aug = aug.reshape(*rows.shape[:-1], L.NTF)
+    if not mirrors:
+        return aug
+    full = np.empty((*shape[:-1], L.NTF))
+    kept = [j for j in range(shape[0]) if j not in mirrors]
+    full[kept] = aug
+    for j, partner in mirrors.items():
+        full[j] = full[partner]
+        full[j, ..., L.T_LEAD] = -full[partner, ..., L.T_LEAD] + 0.0
+    return full
+
+
+def _mirrored_rows(table, src: np.ndarray) -> dict[int, int]:
+    """Rows j of a (ψ, y, K, NFIELD) table at ψ < 0 that are the mirror image of the row at −ψ (every
+    field equal but the longitudinal position and lead, negated: the yaw tables' −ψ rows,
+    ``contact.geometry._raw_wheel_table``), each with that row: their augmented fields are the
+    partner's with the lead negated (``_augment`` depends on the lead only through lead²)."""
+    yaw = getattr(table, "yaw", None)
+    if yaw is None or src.ndim != 4 or src.shape[0] != len(yaw) or len(yaw) < 2:
+        return {}
+    out = {}
+    flip = np.ones(src.shape[-1])
+    flip[[G.F_X_TRACK, G.F_LEAD]] = -1.0
+    for j, psi in enumerate(yaw):
+        partner = len(yaw) - 1 - j
+        if psi < 0.0 and yaw[partner] == -psi and np.array_equal(src[j], src[partner] * flip):
+            out[j] = partner
+    return out
 
 
 @njit(cache=True)

@@ -292,3 +292,25 @@ def test_yaw_table_searches_each_absolute_yaw_once(s1002, rail_60e1, monkeypatch
     G._RAW_TABLES.clear()
     wheel_rail_yaw_table(track, "right", y_max=Y_MAX, step=SHIFT_STEP, yaw_max=0.02, yaw_step=0.005)
     assert sorted(calls) == pytest.approx([0.0, 0.005, 0.01, 0.015, 0.02], abs=1e-15)
+
+
+def test_augmented_mirror_rows_equal_their_own_augmentation(s1002, rail_60e1):
+    """The solver's augmented fields (Hertz constants, Kalker coefficients, the lever arm √(r² − lead²))
+    of a −ψ row are copied from its +ψ partner with the lead negated (profile_contact.augment_table).
+    They must equal the row's own augmentation exactly, with the lead of the −ψ row, on the one-slot
+    table (mirrored rows) and on the branch table (whose slots need not mirror: computed)."""
+    from backend.physics.solver import layout as L
+    from backend.physics.solver import profile_contact as PC
+
+    a = PC.TrackAssembly(y_max=0.012 if JIT_DISABLED else 0.03, step=1e-3 if JIT_DISABLED else 2e-4)
+    from backend.physics.contact import geometry as G
+
+    track = G.WheelsetTrack(s1002, s1002, rail_60e1, rail_60e1, gauge=a.gauge, measuring_depth=a.measuring_depth,
+                            inclination=a.inclination, flange_back=a.flange_back, wheel_radius=a.wheel_radius)
+    t = PC.yaw_table(track, "right", a, s1002, rail_60e1)
+    for pts in (PC.lowest_point(t.points), PC.branch_points(t, track, a.max_jump)):
+        mirrored = PC.augment_table(t, 2.1e11, 0.28, pts)
+        own = PC.augment_table(None, 2.1e11, 0.28, pts)  # no yaw grid: every row computed
+        assert np.array_equal(mirrored, own)
+        j = int(np.argmin(t.yaw))
+        assert t.yaw[j] < 0 and np.abs(mirrored[j, ..., L.T_LEAD]).max() > 0.0
