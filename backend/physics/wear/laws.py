@@ -289,12 +289,6 @@ def pearce_sherratt_patch_rate(wear_number, params):
 
 
 @njit(cache=True)
-def no_patch_rate(wear_number, params):
-    """Placeholder ``patch_rate`` of the laws that are evaluated element by element."""
-    return 0.0
-
-
-@njit(cache=True)
 def usfd_kernel(pressure, wear_density, sliding_speed, element_area, params):
     """Element mass rate [kg/m³] of the USFD law on the local Tγ/A.
 
@@ -330,6 +324,32 @@ def archard_jendel_kernel(pressure, wear_density, sliding_speed, element_area, p
     return out
 
 
+#: the compiled element kernels by number (:attr:`WearLaw.kernel_id`). The accumulation loops call
+#: :func:`law_kernel` with the number, not the kernel as a function argument: numba types a function
+#: argument by its dispatcher object, which its on-disk cache cannot keep across processes, so those
+#: loops would compile again in every process (≈ 7 s).
+LAW_KERNELS = (pearce_sherratt_kernel, usfd_kernel, archard_jendel_kernel)
+
+
+@njit(cache=True)
+def law_kernel(kernel_id, pressure, wear_density, sliding_speed, element_area, params):
+    """Element mass rate [kg/m³] of the law kernel ``LAW_KERNELS[kernel_id]``."""
+    if kernel_id == 0:
+        return pearce_sherratt_kernel(pressure, wear_density, sliding_speed, element_area, params)
+    if kernel_id == 1:
+        return usfd_kernel(pressure, wear_density, sliding_speed, element_area, params)
+    return archard_jendel_kernel(pressure, wear_density, sliding_speed, element_area, params)
+
+
+@njit(cache=True)
+def law_patch_rate(kernel_id, wear_number, params):
+    """Patch mass rate [kg/m] of a law of the patch's total Tγ (:attr:`WearLaw.patch_total`): the
+    Pearce–Sherratt kernel's; 0 for the element laws (never called for them)."""
+    if kernel_id == 0:
+        return pearce_sherratt_patch_rate(wear_number, params)
+    return 0.0
+
+
 # --------------------------------------------------------------------------- registry
 
 
@@ -355,6 +375,18 @@ class WearLaw:
     @property
     def patch_total(self) -> bool:
         return self.patch_rate is not None
+
+    @property
+    def kernel_id(self) -> int:
+        """The kernel's number in :data:`LAW_KERNELS` (what the compiled accumulation loops take)."""
+        for i, k in enumerate(LAW_KERNELS):
+            if self.kernel is k:
+                if self.patch_rate is not None and self.patch_rate is not pearce_sherratt_patch_rate:
+                    break
+                return i
+        known = [str(getattr(getattr(k, "py_func", k), "__name__", k)) for k in LAW_KERNELS]
+        raise ValueError(f"wear law {self.name!r}: its kernel (and patch rate) must be one of the compiled law "
+                         f"kernels {known} (law_kernel dispatches on their number)")
 
     @property
     def density(self) -> float:

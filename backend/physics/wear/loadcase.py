@@ -67,9 +67,8 @@ from numba import njit
 
 from . import curves
 from .kik_piotrowski import VIRTUAL_PENETRATION_FACTOR, band_work, deposit_band, deposit_point
-from .laws import DEFAULT_WEAR_LAW, WearLaw, get_wear_law, no_patch_rate
+from .laws import DEFAULT_WEAR_LAW, WearLaw, get_wear_law, law_patch_rate
 from .patch import (
-    CACHE_WITH_LAW_KERNEL,
     energy_patch_elements,
     fastsim_patch_elements,
     node_widths,
@@ -257,12 +256,11 @@ def strip_fractions(nx: int, ny: int) -> np.ndarray:
     return per_strip / per_strip.sum()
 
 
-@njit(cache=CACHE_WITH_LAW_KERNEL)
-def _accumulate_energy(kernel, params, rail_kernel, rail_params, density, rail_density,
+@njit(cache=True)
+def _accumulate_energy(kernel_id, params, rail_kernel_id, rail_params, density, rail_density,
                        s_w, s_r, a, b, n_force, tg, xix, xiy, phi, speed, ds, radius,
                        nodes_w, nodes_r, nx, ny, orient_w, orient_r, scale, rail_scale,
-                       kp, lat_w, hei_w, lat_r, hei_r, pen, epsilon, patch_total, patch_rate, rail_patch_rate,
-                       fractions, work):
+                       kp, lat_w, hei_w, lat_r, hei_r, pen, epsilon, patch_total, fractions, work):
     amount_w = np.zeros(nodes_w.shape[0])
     amount_r = np.zeros(nodes_r.shape[0])
     mass_w = 0.0
@@ -288,8 +286,8 @@ def _accumulate_energy(kernel, params, rail_kernel, rail_params, density, rail_d
             fw = scale * ds[i] / (2.0 * np.pi * r)
             fr = rail_scale * ds[i]
             if patch_total:
-                m_w = patch_rate(tg[i, c], params)  # Σ over the patch [kg/m]
-                m_r = rail_patch_rate(tg[i, c], rail_params)
+                m_w = law_patch_rate(kernel_id, tg[i, c], params)  # Σ over the patch [kg/m]
+                m_r = law_patch_rate(rail_kernel_id, tg[i, c], rail_params)
                 if not (m_w > 0.0) and not (m_r > 0.0):
                     continue
                 mass_w += scale * m_w * ds[i]
@@ -315,8 +313,8 @@ def _accumulate_energy(kernel, params, rail_kernel, rail_params, density, rail_d
                     a[i, c], b[i, c], tg[i, c], xix[i, c], xiy[i, c], phi[i, c], speed[i], nx, ny)
                 p0 = 3.0 * n_force[i, c] / (2.0 * np.pi * a[i, c] * b[i, c])
                 pressure = shape * p0
-                depth_w, m_w = strip_depths(kernel, params, pressure, dens, slide, dx, dy, nx, ny, density)
-                depth_r, m_r = strip_depths(rail_kernel, rail_params, pressure, dens, slide, dx, dy, nx, ny,
+                depth_w, m_w = strip_depths(kernel_id, params, pressure, dens, slide, dx, dy, nx, ny, density)
+                depth_r, m_r = strip_depths(rail_kernel_id, rail_params, pressure, dens, slide, dx, dy, nx, ny,
                                             rail_density)
                 mass_w += scale * m_w * ds[i]
                 ring_w += scale * m_w * ds[i] / (2.0 * np.pi * r)
@@ -455,24 +453,23 @@ def compute_load_case_wear(
             mu = ch("friction") if "friction" in ser.channels else np.full_like(
                 tg, float(opts.get("friction", DEFAULT_FRICTION)))
             aw, ar, mw, rw, mr, lw, lr = accumulate_slip_field(
-                law_w.kernel, law_w.params.copy(), law_r.kernel, law_r.params.copy(), law_w.density, law_r.density,
-                np.ascontiguousarray(s_w), np.ascontiguousarray(s_r), ch("semi_axis_a"), ch("semi_axis_b"),
-                ch("normal_force"), tg, ch("creepage_longitudinal"), ch("creepage_lateral"), ch("spin"),
+                law_w.kernel_id, law_w.params.copy(), law_r.kernel_id, law_r.params.copy(), law_w.density,
+                law_r.density, np.ascontiguousarray(s_w), np.ascontiguousarray(s_r), ch("semi_axis_a"),
+                ch("semi_axis_b"), ch("normal_force"), tg, ch("creepage_longitudinal"), ch("creepage_lateral"), ch("spin"),
                 np.ascontiguousarray(mu), ser.speed, ser.distance_step, np.ascontiguousarray(radius), nodes_w,
                 nodes_r, nx, ny, o_w, o_r, float(scale), float(rail_scale), kp, lat_w, hei_w, lat_r, hei_r, pen,
                 VIRTUAL_PENETRATION_FACTOR, float(opts.get("poisson_ratio", POISSON_RATIO)),
-                float(opts.get("shear_modulus", SHEAR_MODULUS)), law_w.patch_total and law_r.patch_total,
-                law_w.patch_rate or no_patch_rate, law_r.patch_rate or no_patch_rate, work, slip_work)
+                float(opts.get("shear_modulus", SHEAR_MODULUS)), law_w.patch_total and law_r.patch_total, work,
+                slip_work)
         elif distribution == "energy":
             aw, ar, mw, rw, mr, lw, lr = _accumulate_energy(
-                law_w.kernel, law_w.params.copy(), law_r.kernel, law_r.params.copy(), law_w.density, law_r.density,
-                np.ascontiguousarray(s_w), np.ascontiguousarray(s_r), ch("semi_axis_a"), ch("semi_axis_b"),
-                ch("normal_force"), tg, ch("creepage_longitudinal"), ch("creepage_lateral"), ch("spin"),
+                law_w.kernel_id, law_w.params.copy(), law_r.kernel_id, law_r.params.copy(), law_w.density,
+                law_r.density, np.ascontiguousarray(s_w), np.ascontiguousarray(s_r), ch("semi_axis_a"),
+                ch("semi_axis_b"), ch("normal_force"), tg, ch("creepage_longitudinal"), ch("creepage_lateral"), ch("spin"),
                 ser.speed, ser.distance_step, np.ascontiguousarray(radius), nodes_w, nodes_r, nx, ny,
                 o_w, o_r, float(scale), float(rail_scale),
                 kp, lat_w, hei_w, lat_r, hei_r, pen, VIRTUAL_PENETRATION_FACTOR,
-                law_w.patch_total and law_r.patch_total, law_w.patch_rate or no_patch_rate,
-                law_r.patch_rate or no_patch_rate, fractions, work)
+                law_w.patch_total and law_r.patch_total, fractions, work)
         else:
             aw, ar, mw, rw, mr, lw, lr = _accumulate_fastsim(
                 ser, law_w, law_r, s_w, s_r, radius, nodes_w, nodes_r, nx, ny, o_w,
@@ -530,8 +527,8 @@ def _accumulate_fastsim(ser, law_w, law_r, s_w, s_r, radius, nodes_w, nodes_r, n
             y_strip, dy, dx, p, dens, slide = fastsim_patch_elements(res, v)
             nyy = y_strip.size
             nxx = p.size // max(nyy, 1)
-            dw, mw = strip_depths(law_w.kernel, pw, p, dens, slide, dx, dy, nxx, nyy, law_w.density)
-            dr, mr = strip_depths(law_r.kernel, pr, p, dens, slide, dx, dy, nxx, nyy, law_r.density)
+            dw, mw = strip_depths(law_w.kernel_id, pw, p, dens, slide, dx, dy, nxx, nyy, law_w.density)
+            dr, mr = strip_depths(law_r.kernel_id, pr, p, dens, slide, dx, dy, nxx, nyy, law_r.density)
             fw = scale * ds / (2 * np.pi * radius[i, c])
             fr = rail_scale * ds
             mass_w += scale * mw * ds

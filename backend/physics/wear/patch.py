@@ -30,12 +30,7 @@ import math
 import numpy as np
 from numba import njit
 
-#: numba's on-disk cache for the kernels that take a wear law's kernel as an argument (here,
-#: :mod:`.slipfield`, :mod:`.loadcase`): off. numba keys its cache index on the argument types,
-#: and a law kernel's dispatcher type holds a weak reference; re-saving an index that another
-#: process wrote (another law) can meet a dead one and fail with "ReferenceError: underlying object
-#: has vanished" (seen on a fresh clone, two test lanes). They compile once per process and law.
-CACHE_WITH_LAW_KERNEL = False
+from .laws import law_kernel
 
 
 @njit(cache=True)
@@ -103,16 +98,17 @@ def energy_patch_elements(semi_axis_a, semi_axis_b, wear_number, creepage_longit
     return y_strip, dy, dx, shape, dens, slide
 
 
-@njit(cache=CACHE_WITH_LAW_KERNEL)
-def strip_depths(kernel, params, pressure, wear_density, sliding_speed, dx, dy, nx, ny, density):
-    """Depth per passage of each strip [m] and the patch mass rate per metre rolled [kg/m].
+@njit(cache=True)
+def strip_depths(kernel_id, params, pressure, wear_density, sliding_speed, dx, dy, nx, ny, density):
+    """Depth per passage of each strip [m] and the patch mass rate per metre rolled [kg/m] of the law
+    kernel ``kernel_id`` (``laws.LAW_KERNELS``).
 
     ``pressure``, ``wear_density``, ``sliding_speed`` are row-major (strip, element)."""
     area = np.empty(nx * ny)
     for j in range(ny):
         for i in range(nx):
             area[j * nx + i] = dx[j] * dy
-    rate = kernel(pressure, wear_density, sliding_speed, area, params)
+    rate = law_kernel(kernel_id, pressure, wear_density, sliding_speed, area, params)
     depth = np.zeros(ny)
     mass = 0.0
     for j in range(ny):

@@ -45,7 +45,8 @@ from backend.physics.contact.fastsim import traction_step
 from backend.physics.contact.kalker import KALKER_TABLE_A_GT_B, KALKER_TABLE_A_LT_B, kalker_coefficients_tuple
 
 from .kik_piotrowski import MAX_HALF_WIDTH, _deposit_at, band_fill
-from .patch import CACHE_WITH_LAW_KERNEL, deposit, strip_depths
+from .laws import law_patch_rate
+from .patch import deposit, strip_depths
 
 #: wheel and rail steel, the dynamics' contact model's values (``solver.profile_contact``:
 #: E = 210 GPa, ν = 0.28); G = E / (2 (1 + ν))
@@ -167,15 +168,16 @@ def slip_field_work(nx: int, nmax: int):
     return tuple(np.zeros(nmax) for _ in range(5)) + tuple(np.zeros(nmax * nx) for _ in range(4))
 
 
-@njit(cache=CACHE_WITH_LAW_KERNEL)
-def accumulate_slip_field(kernel, params, rail_kernel, rail_params, density, rail_density,
+@njit(cache=True)
+def accumulate_slip_field(kernel_id, params, rail_kernel_id, rail_params, density, rail_density,
                           s_w, s_r, a, b, n_force, tg, xix, xiy, phi, mu, speed, ds, radius,
                           nodes_w, nodes_r, nx, ny, orient_w, orient_r, scale, rail_scale,
                           kp, lat_w, hei_w, lat_r, hei_r, pen, epsilon, poisson_ratio, shear_modulus,
-                          patch_total, patch_rate, rail_patch_rate, band, work):
+                          patch_total, band, work):
     """Slip-field wear of one wheel's contacts (arrays (n_samples, n_contacts)) onto the wheel
     and rail nodes. Returns (amount_w, amount_r, mass_w, ring_w, mass_r, lost_w, lost_r) as
-    ``loadcase._accumulate_energy``. ``patch_total``: both laws are laws of the contact's Tγ that
+    ``loadcase._accumulate_energy``. ``kernel_id``, ``rail_kernel_id``: the wheel's and the rail's law
+    kernels (``WearLaw.kernel_id``). ``patch_total``: both laws are laws of the contact's Tγ that
     share their mass in proportion to the power (``WearLaw.patch_rate``, Pearce–Sherratt): the
     strips then take the mass by their power without the element kernels. ``band``:
     ``kik_piotrowski.band_work`` buffers; ``work``: :func:`slip_field_work` buffers."""
@@ -223,8 +225,8 @@ def accumulate_slip_field(kernel, params, rail_kernel, rail_params, density, rai
             if not (total > 0.0):
                 continue
             if patch_total:
-                m_w = patch_rate(tg[i, c], params)  # the contact's mass per metre rolled [kg/m]
-                m_r = rail_patch_rate(tg[i, c], rail_params)
+                m_w = law_patch_rate(kernel_id, tg[i, c], params)  # the contact's mass per metre rolled [kg/m]
+                m_r = law_patch_rate(rail_kernel_id, tg[i, c], rail_params)
                 for j in range(count):
                     depth_w[j] = m_w * strip_power[j] / (total * density)
                     depth_r[j] = m_r * strip_power[j] / (total * rail_density)
@@ -234,9 +236,9 @@ def accumulate_slip_field(kernel, params, rail_kernel, rail_params, density, rai
                 for e in range(m):
                     power[e] *= ratio
                     slide[e] = v * slip[e] * ratio
-                dw, m_w = strip_depths(kernel, params, pressure[:m], power[:m], slide[:m], dx_s[:count], du, nx,
+                dw, m_w = strip_depths(kernel_id, params, pressure[:m], power[:m], slide[:m], dx_s[:count], du, nx,
                                        count, density)
-                dr, m_r = strip_depths(rail_kernel, rail_params, pressure[:m], power[:m], slide[:m], dx_s[:count],
+                dr, m_r = strip_depths(rail_kernel_id, rail_params, pressure[:m], power[:m], slide[:m], dx_s[:count],
                                        du, nx, count, rail_density)
                 depth_w[:count] = dw
                 depth_r[:count] = dr

@@ -49,3 +49,34 @@ def test_the_cli_offers_the_registered_laws_and_names_the_default() -> None:
     action = next(a for a in sub._actions if a.dest == "law")
     assert tuple(action.choices) == laws.WEAR_LAW_NAMES
     assert laws.DEFAULT_WEAR_LAW in action.help
+
+
+@pytest.mark.parametrize("name", laws.WEAR_LAW_NAMES)
+def test_the_compiled_loops_dispatch_on_the_kernel_number_and_keep_their_cache(name) -> None:
+    """The accumulation loops take a law's kernel by number (``WearLaw.kernel_id``), so numba caches them
+    on disk like every other kernel: with the kernel as a function argument they compiled again in every
+    process (≈ 7 s each). ``law_kernel(kernel_id, …)`` is the law's own kernel, element for element."""
+    from numba.core.caching import NullCache
+
+    from backend.physics.wear import loadcase, patch, slipfield
+
+    law = laws.get_wear_law(name)
+    assert laws.LAW_KERNELS[law.kernel_id] is law.kernel
+    rng = np.random.default_rng(7)
+    p, dens, slide, area = (rng.uniform(0.0, 1e9, 12), rng.uniform(0.0, 1e6, 12), rng.uniform(0.0, 0.5, 12),
+                            np.full(12, 1e-7))
+    params = law.with_rolling_speed(10.0)
+    assert np.array_equal(laws.law_kernel(law.kernel_id, p, dens, slide, area, params),
+                          law.kernel(p, dens, slide, area, params))
+    if law.patch_total:
+        assert laws.law_patch_rate(law.kernel_id, 250.0, params) == law.patch_rate(250.0, params) > 0.0
+    for f in (patch.strip_depths, slipfield.accumulate_slip_field, loadcase._accumulate_energy):
+        if getattr(f, "_cache", None) is not None:  # None under NUMBA_DISABLE_JIT (plain functions)
+            assert not isinstance(f._cache, NullCache), f.py_func.__name__
+
+
+def test_a_law_with_a_kernel_the_loops_do_not_know_is_refused() -> None:
+    law = laws.get_wear_law("usfd")
+    foreign = laws.WearLaw("mine", laws.pearce_sherratt_patch_rate, law.params, "nowhere")
+    with pytest.raises(ValueError, match="'mine': its kernel .* must be one of the compiled law kernels"):
+        _ = foreign.kernel_id

@@ -46,7 +46,7 @@ def test_strip_profile_is_hertzian_parabola():
     law = get_wear_law("pearce_sherratt")
     nx, ny = 40, 20
     y, dy, dx, shape, dens, slide = energy_patch_elements(6e-3, 4e-3, 41.0, 1e-3, 3e-3, 0.1, 10.0, nx, ny)
-    depth, mass = strip_depths(law.kernel, law.with_rolling_speed(10.0), shape * 1e9, dens, slide, dx, dy, nx, ny, 7800.0)
+    depth, mass = strip_depths(law.kernel_id, law.with_rolling_speed(10.0), shape * 1e9, dens, slide, dx, dy, nx, ny, 7800.0)
     assert mass == pytest.approx(pearce_sherratt_rate(41.0) * np.pi * 1e-12 * 7800.0, rel=1e-12, abs=0)
     shape_y = 1 - (y / 4e-3) ** 2
     np.testing.assert_allclose(depth / depth.max(), shape_y / shape_y.max(), atol=0.03)
