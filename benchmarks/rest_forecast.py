@@ -25,12 +25,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import importlib.util
 import os
 import shutil
 import signal
 import socket
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -43,11 +41,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _reference_us() -> float:
-    spec = importlib.util.spec_from_file_location("bench_dynamics", ROOT / "benchmarks" / "dynamics.py")
-    assert spec and spec.loader
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return statistics.median(mod.reference_us())
+    """benchmarks/wear.py's reading of the reference kernel, timed now."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from wear import reference_kernel_us
+
+    return reference_kernel_us()
 
 
 def _mm(value: float | None) -> str:

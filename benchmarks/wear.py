@@ -68,7 +68,7 @@ def _dynamics_benchmark():
     return mod
 
 
-def _reference_us() -> float:
+def reference_kernel_us() -> float:
     """One unit of benchmarks/dynamics.py's reference kernel [µs], median of its repeats, timed now:
     the machine's speed beside the figures of this run."""
     return statistics.median(_dynamics_benchmark().reference_us())
@@ -108,7 +108,7 @@ def main(argv=None) -> int:
 
     workers = args.workers if args.workers > 0 else available_cpus()
     print(f"cpus visible: {os.cpu_count()}, available: {available_cpus()}, load average {os.getloadavg()[0]:.2f} "
-          f"(figures are noisy on a shared machine); reference kernel {_reference_us():.3f} µs")
+          f"(figures are noisy on a shared machine); reference kernel {reference_kernel_us():.3f} µs")
     scenario, table = _read(args.example)
     if not table:
         ap.error(f"{args.example}: no [wear] table (a wear example names its load cases and traffic there)")
@@ -199,7 +199,7 @@ def main(argv=None) -> int:
         finally:
             f.close()
         wall = time.perf_counter() - t
-        print(f"reference kernel after the prediction {_reference_us():.3f} µs, load average {os.getloadavg()[0]:.2f}")
+        print(f"reference kernel after the prediction {reference_kernel_us():.3f} µs, load average {os.getloadavg()[0]:.2f}")
         p = loop.result()
         sd = p.measure_series((1, "left"), "flange_thickness")
         sd_r = p.measure_series((1, "right"), "flange_thickness")
