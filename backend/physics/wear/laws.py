@@ -329,6 +329,8 @@ def archard_jendel_kernel(pressure, wear_density, sliding_speed, element_area, p
 #: argument by its dispatcher object, which its on-disk cache cannot keep across processes, so those
 #: loops would compile again in every process (≈ 7 s).
 LAW_KERNELS = (pearce_sherratt_kernel, usfd_kernel, archard_jendel_kernel)
+#: the patch rate each kernel may come with (:attr:`WearLaw.patch_rate`; None: element by element)
+LAW_PATCH_RATES = (pearce_sherratt_patch_rate, None, None)
 
 
 @njit(cache=True)
@@ -380,9 +382,7 @@ class WearLaw:
     def kernel_id(self) -> int:
         """The kernel's number in :data:`LAW_KERNELS` (what the compiled accumulation loops take)."""
         for i, k in enumerate(LAW_KERNELS):
-            if self.kernel is k:
-                if self.patch_rate is not None and self.patch_rate is not pearce_sherratt_patch_rate:
-                    break
+            if self.kernel is k and (self.patch_rate is None or self.patch_rate is LAW_PATCH_RATES[i]):
                 return i
         known = [str(getattr(getattr(k, "py_func", k), "__name__", k)) for k in LAW_KERNELS]
         raise ValueError(f"wear law {self.name!r}: its kernel (and patch rate) must be one of the compiled law "

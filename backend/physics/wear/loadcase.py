@@ -188,8 +188,9 @@ MAX_CREEPAGE = 1.0
 def _check_creepages(data: Mapping[str, np.ndarray], distance_step: np.ndarray, axle: int, side: str,
                      source: str) -> None:
     """Refuse loaded samples whose creepages are not finite or beyond :data:`MAX_CREEPAGE`, naming the
-    wheel, the sample, its distance into the run and the value."""
-    loaded = np.nan_to_num(data["normal_force"], nan=0.0) > 0.0
+    wheel, the sample, its distance into the run and the value (the samples that wear: distance step
+    > 0; the settling left out at the start of a run is not deposited)."""
+    loaded = (np.nan_to_num(data["normal_force"], nan=0.0) > 0.0) & (distance_step > 0.0)[:, None]
     for name, label in (("creepage_longitudinal", "longitudinal"), ("creepage_lateral", "lateral")):
         value = data[name]
         bad = loaded & ~(np.abs(value) <= MAX_CREEPAGE)

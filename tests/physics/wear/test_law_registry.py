@@ -80,3 +80,7 @@ def test_a_law_with_a_kernel_the_loops_do_not_know_is_refused() -> None:
     foreign = laws.WearLaw("mine", laws.pearce_sherratt_patch_rate, law.params, "nowhere")
     with pytest.raises(ValueError, match="'mine': its kernel .* must be one of the compiled law kernels"):
         _ = foreign.kernel_id
+    # an element law given the Pearce–Sherratt patch rate would lose its patch wear in the loops
+    mixed = laws.WearLaw("mixed", laws.usfd_kernel, law.params, "nowhere", patch_rate=laws.pearce_sherratt_patch_rate)
+    with pytest.raises(ValueError, match="'mixed'"):
+        _ = mixed.kernel_id

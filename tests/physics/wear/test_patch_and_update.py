@@ -217,6 +217,12 @@ def test_a_loaded_sample_beyond_the_creepage_bound_is_refused():
     ch["creepage_lateral"][5] = -1.0  # a locked wheel: on the bound
     s = ContactSeries.from_channels(ch, axle=2, side="right", speed=np.full(N_SAMPLES, 10.0), distance_step=0.5)
     assert s.n_contacts == 1
+    # a loaded sample in the settling left out at the start (no distance, no wear) is not judged
+    ch["creepage_lateral"][0] = 3.0
+    steps = np.full(N_SAMPLES, 0.5)
+    steps[0] = 0.0
+    assert ContactSeries.from_channels(ch, axle=2, side="right", speed=np.full(N_SAMPLES, 10.0),
+                                       distance_step=steps).n_contacts == 1
 
 
 class _FakeFastsim:
