@@ -18,6 +18,9 @@ Prints (no assertions; figures are noisy when the machine is shared):
   every wheel at each report mileage (30 000 / 60 000 / 90 000 km within the horizon). ``--one-direction``: every load case one way only (a car
   that always runs the same way round, as on a loop line: the wheels of one side hollow);
 * how the wall time scales with the number of load cases (1, 2, 4, all; one mileage step);
+* where one serial evaluation of all load cases goes (cProfile, in process): the time loops, the
+  contact tables (lowest-point searches, Hertz/Kalker fields, the rest of the table build), the
+  wear accumulation and the rest (``--no-split`` skips it);
 * the accumulation alone (``compute_load_case_wear`` on a 10 000-sample, 8-wheel,
   2-point series) in samples per second, for the pressure (``energy``) and the slip-field
   deposits, on Hertz strips and on the Kik-Piotrowski band;
@@ -82,6 +85,61 @@ def _steps(seconds: list[float]) -> str:
             f"{len(last)} (first step {seconds[0]:.3f} s)")
 
 
+#: the parts of an evaluation by the functions that do them (cProfile's cumulative time of each, the
+#: tables' own parts inside the table build)
+SPLIT = {
+    "time loops (integrator.run_loop)": ("integrator.py", "run_loop"),
+    "contact tables (solver.profile_contact)": ("profile_contact.py", "profile_contact"),
+    "  of which lowest-point searches (geometry._wheel_table_kernel)": ("geometry.py", "_wheel_table_kernel"),
+    "  of which Hertz/Kalker fields (profile_contact._augment)": ("profile_contact.py", "_augment"),
+    "wear accumulation (loadcase.compute_load_case_wear)": ("loadcase.py", "compute_load_case_wear"),
+}
+
+
+def _distinct_state(mix, wheel, rail):
+    """New profiles, each wheel and each site's rail raised by its own few nanometres: the same contact
+    as new, but as many distinct wheel–rail pairs (contact tables) as on a worn state, where every
+    wheel and every site's rails differ (on new profiles one table serves every case)."""
+    from backend.physics.wear.mileage import WearState
+
+    def raised(profile, k):
+        return dataclasses.replace(profile, height=np.asarray(profile.height) + k * 1e-9)
+
+    wheels = {(a, s): raised(wheel, 2 * a + (s == "right")) for a in (1, 2, 3, 4) for s in ("left", "right")}
+    sites = sorted({c.site for c in mix.load_cases})
+    rails = {(site, s): raised(rail, 2 * i + (s == "right") + 1) for i, site in enumerate(sites) for s in ("left", "right")}
+    return WearState(wheels, rails)
+
+
+def _evaluation_split(scenario, mix, state) -> None:
+    """One serial evaluation of every load case under cProfile (kernels compiled or loaded by the
+    evaluations before) on :func:`_distinct_state`: the wall time of each part of :data:`SPLIT` and
+    the rest."""
+    import cProfile
+    import pstats
+
+    from backend.physics.wear.simulation import simulation_load_case_function
+
+    f = simulation_load_case_function(scenario, mix, workers=1)
+    prof = cProfile.Profile()
+    t = time.perf_counter()
+    prof.enable()
+    f(state)
+    prof.disable()
+    total = time.perf_counter() - t
+    f.close()
+    stats = pstats.Stats(prof).stats  # type: ignore[attr-defined]
+    print(f"one serial evaluation of {len(mix.load_cases)} load cases on new profiles, every wheel and site's rail "
+          f"distinct (the tables of a worn state), profiled: {total:.2f} s")
+    top = 0.0
+    for label, (file, func) in SPLIT.items():
+        cum = sum(v[3] for k, v in stats.items() if k[0].endswith(file) and k[2] == func)
+        if not label.startswith(" "):
+            top += cum
+        print(f"  {label}: {cum:.2f} s ({cum / total:.0%})")
+    print(f"  the rest: {total - top:.2f} s ({(total - top) / total:.0%})")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--example", default=str(ROOT / "examples" / "lim-metro-line.toml"),
@@ -98,6 +156,7 @@ def main(argv=None) -> int:
                            help="every load case one way only (default: both ways, the example's command)")
     direction.add_argument("--both-directions", action="store_true", help="the default (kept for scripts)")
     ap.add_argument("--quick", action="store_true", help="skip the full prediction")
+    ap.add_argument("--no-split", action="store_true", help="skip the profiled evaluation")
     args = ap.parse_args(argv)
 
     from backend.physics.scenario import read_scenario_file as _read
@@ -161,6 +220,9 @@ def main(argv=None) -> int:
             f(nudged)
             print(f"load cases {k:2d}: one evaluation {time.perf_counter() - t:6.2f} s in {n_proc} process(es)")
             f.close()
+
+    if not args.no_split:
+        _evaluation_split(scenario, mix, _distinct_state(mix, wheel, rail))
 
     # the step API on synthetic load cases, stored and resumed before every evaluation
     synthetic = dataclasses.replace(setup, synthetic=True)
