@@ -17,7 +17,8 @@ Prints (no assertions; figures are noisy when the machine is shared):
   mileage steps, simulations run, time per load-case evaluation, their outcomes, and Sd of
   every wheel at each report mileage (30 000 / 60 000 / 90 000 km within the horizon). ``--one-direction``: every load case one way only (a car
   that always runs the same way round, as on a loop line: the wheels of one side hollow);
-* how the wall time scales with the number of load cases (1, 2, 4, all; one mileage step);
+* how the wall time scales with the number of load cases (1, 2, 4, all; one mileage step, with as many
+  contact tables as on a worn state);
 * where one serial evaluation of all load cases goes (cProfile, in process): the time loops, the
   contact tables (lowest-point searches, Hertz/Kalker fields, the rest of the table build), the
   wear accumulation and the rest (``--no-split`` skips it);
@@ -96,14 +97,15 @@ SPLIT = {
 }
 
 
-def _distinct_state(mix, wheel, rail):
-    """New profiles, each wheel and each site's rail raised by its own few nanometres: the same contact
-    as new, but as many distinct wheel–rail pairs (contact tables) as on a worn state, where every
-    wheel and every site's rails differ (on new profiles one table serves every case)."""
+def _distinct_state(mix, wheel, rail, offset: int = 0):
+    """New profiles, each wheel and each site's rail raised by its own few nanometres (``offset`` more
+    for profiles no cache has seen): the same contact as new, but as many distinct wheel–rail pairs
+    (contact tables) as on a worn state, where every wheel and every site's rails differ (on new
+    profiles one table serves every case)."""
     from backend.physics.wear.mileage import WearState
 
     def raised(profile, k):
-        return dataclasses.replace(profile, height=np.asarray(profile.height) + k * 1e-9)
+        return dataclasses.replace(profile, height=np.asarray(profile.height) + (k + offset) * 1e-9)
 
     wheels = {(a, s): raised(wheel, 2 * a + (s == "right")) for a in (1, 2, 3, 4) for s in ("left", "right")}
     sites = sorted({c.site for c in mix.load_cases})
@@ -209,20 +211,22 @@ def main(argv=None) -> int:
     # so the contact tables are built again; the line samples are kept from step to step)
     state = _state(mix, wheel, rail)
     simulation_load_case_function(scenario, sub_mix(mix, [mix.load_cases[0].name]))(state)  # compile / load the kernels
+    runs = 0
     for k in sorted({1, 2, 4, 8, len(mix.load_cases)}):
         sub = sub_mix(mix, [c.name for c in mix.load_cases[:k]])
         for n_proc in sorted({1, workers if k == len(mix.load_cases) else 1}):
             f = simulation_load_case_function(scenario, sub, workers=n_proc)
             f(state)  # the line samples (and, with workers, the processes) as in a step after the first
-            # a wheel 1e-12 m higher: new profiles for the contact tables' cache, as after a step
-            nudged = _state(mix, dataclasses.replace(wheel, height=np.asarray(wheel.height) + 1e-12), rail)
+            # profiles the tables' caches have not seen, one per wheel and site's rail, as after a step
+            runs += 1
+            nudged = _distinct_state(mix, wheel, rail, offset=100 * runs)
             t = time.perf_counter()
             f(nudged)
             print(f"load cases {k:2d}: one evaluation {time.perf_counter() - t:6.2f} s in {n_proc} process(es)")
             f.close()
 
     if not args.no_split:
-        _evaluation_split(scenario, mix, _distinct_state(mix, wheel, rail))
+        _evaluation_split(scenario, mix, _distinct_state(mix, wheel, rail, offset=10_000))
 
     # the step API on synthetic load cases, stored and resumed before every evaluation
     synthetic = dataclasses.replace(setup, synthetic=True)
