@@ -42,7 +42,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _reference_us() -> float:
     """benchmarks/wear.py's reading of the reference kernel, timed now."""
-    sys.path.insert(0, str(ROOT / "benchmarks"))
+    if str(ROOT / "benchmarks") not in sys.path:
+        sys.path.insert(0, str(ROOT / "benchmarks"))
     from wear import reference_kernel_us
 
     return reference_kernel_us()

@@ -56,11 +56,22 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
-def _state(mix, wheel, rail):
+def _state(mix, wheel, rail, offset: int | None = None):
+    """Every wheel ``wheel`` and every site's rail ``rail`` (one contact table serves every case), or
+    with ``offset`` each wheel and each site's rail raised by its own few nanometres (``offset`` more
+    for profiles no cache has seen): the same contact as new, but as many distinct wheel–rail pairs
+    (contact tables) as on a worn state, where every wheel and every site's rails differ."""
     from backend.physics.wear.mileage import WearState
 
-    return WearState({(a, s): wheel for a in (1, 2, 3, 4) for s in ("left", "right")},
-                     {(c.site, s): rail for c in mix.load_cases for s in ("left", "right")})
+    def raised(profile, k):
+        if offset is None:
+            return profile
+        return dataclasses.replace(profile, height=np.asarray(profile.height) + (k + offset) * 1e-9)
+
+    sites = sorted({c.site for c in mix.load_cases})
+    return WearState({(a, s): raised(wheel, 2 * a + (s == "right")) for a in (1, 2, 3, 4) for s in ("left", "right")},
+                     {(site, s): raised(rail, 2 * i + (s == "right") + 1) for i, site in enumerate(sites)
+                      for s in ("left", "right")})
 
 
 @functools.cache
@@ -97,25 +108,9 @@ SPLIT = {
 }
 
 
-def _distinct_state(mix, wheel, rail, offset: int = 0):
-    """New profiles, each wheel and each site's rail raised by its own few nanometres (``offset`` more
-    for profiles no cache has seen): the same contact as new, but as many distinct wheel–rail pairs
-    (contact tables) as on a worn state, where every wheel and every site's rails differ (on new
-    profiles one table serves every case)."""
-    from backend.physics.wear.mileage import WearState
-
-    def raised(profile, k):
-        return dataclasses.replace(profile, height=np.asarray(profile.height) + (k + offset) * 1e-9)
-
-    wheels = {(a, s): raised(wheel, 2 * a + (s == "right")) for a in (1, 2, 3, 4) for s in ("left", "right")}
-    sites = sorted({c.site for c in mix.load_cases})
-    rails = {(site, s): raised(rail, 2 * i + (s == "right") + 1) for i, site in enumerate(sites) for s in ("left", "right")}
-    return WearState(wheels, rails)
-
-
 def _evaluation_split(scenario, mix, state) -> None:
     """One serial evaluation of every load case under cProfile (kernels compiled or loaded by the
-    evaluations before) on :func:`_distinct_state`: the wall time of each part of :data:`SPLIT` and
+    evaluations before) on the distinct profiles of :func:`_state`: the wall time of each part of :data:`SPLIT` and
     the rest."""
     import cProfile
     import pstats
@@ -208,7 +203,8 @@ def main(argv=None) -> int:
                   f"({dt:.2f} s for 8 wheels x {n} x 2)")
 
     # scaling with the number of load cases (one mileage step: the profiles are new at every step,
-    # so the contact tables are built again; the line samples are kept from step to step)
+    # so the contact tables are built again, one per wheel and site's rail; the line samples are kept
+    # from step to step)
     state = _state(mix, wheel, rail)
     simulation_load_case_function(scenario, sub_mix(mix, [mix.load_cases[0].name]))(state)  # compile / load the kernels
     runs = 0
@@ -219,14 +215,14 @@ def main(argv=None) -> int:
             f(state)  # the line samples (and, with workers, the processes) as in a step after the first
             # profiles the tables' caches have not seen, one per wheel and site's rail, as after a step
             runs += 1
-            nudged = _distinct_state(mix, wheel, rail, offset=100 * runs)
+            nudged = _state(mix, wheel, rail, offset=100 * runs)
             t = time.perf_counter()
             f(nudged)
             print(f"load cases {k:2d}: one evaluation {time.perf_counter() - t:6.2f} s in {n_proc} process(es)")
             f.close()
 
     if not args.no_split:
-        _evaluation_split(scenario, mix, _distinct_state(mix, wheel, rail, offset=10_000))
+        _evaluation_split(scenario, mix, _state(mix, wheel, rail, offset=10_000))
 
     # the step API on synthetic load cases, stored and resumed before every evaluation
     synthetic = dataclasses.replace(setup, synthetic=True)

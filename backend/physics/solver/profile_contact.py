@@ -294,7 +294,8 @@ def augment_table(table, young_modulus: float, poisson_ratio: float, points: np.
     src = np.asarray(table.points if points is None else points, dtype=np.float64)
     shape = src.shape
     mirrors = _mirrored_rows(table, src)
-    rows = src if not mirrors else src[[j for j in range(shape[0]) if j not in mirrors]]
+    kept = [j for j in range(shape[0]) if j not in mirrors]
+    rows = src[kept] if mirrors else src
     pts = np.ascontiguousarray(rows.reshape(-1, shape[-2], shape[-1]))
     angle = pts[:, :, G.F_ANGLE]
     aug = _augment(pts, np.cos(angle), np.sin(angle), effective_modulus(young_modulus, poisson_ratio),
@@ -303,7 +304,6 @@ def augment_table(table, young_modulus: float, poisson_ratio: float, points: np.
     if not mirrors:
         return aug
     full = np.empty((*shape[:-1], L.NTF))
-    kept = [j for j in range(shape[0]) if j not in mirrors]
     full[kept] = aug
     for j, partner in mirrors.items():
         full[j] = full[partner]
