@@ -259,20 +259,23 @@ def _warm() -> float:
     return time.perf_counter() - t
 
 
-def yard_matrix(tracks: list[str], cars_list: tuple[int, ...] = (1, 6), rail_velocity: bool = False,
+def yard_matrix(tracks: list[str], cars_list: tuple[int, ...] = (1, 6), rail_velocity: bool | None = None,
                 speeds: tuple[float, ...] = (5.0, 10.0, 15.0, 20.0, 25.0)) -> None:
     """The yard example for 1 and 6 cars at 5–25 km/h on each track model, with where the largest
     Q/P and H occur (long; not a test). ΔP/P̄ is the largest |P − P0| / P0 after the first 0.2 s
     (the settling of the static state); the RTF is the loop's wall over the simulated time.
-    ``rail_velocity``: the rails' velocities in the creepages (``solver.rail_velocity_in_creepage``)."""
+    ``rail_velocity``: the rails' velocities in the creepages (``solver.rail_velocity_in_creepage``;
+    None: the scenario's, by default on the flexible track and off on the lumped)."""
     import numpy as np
 
     from backend.physics.scenario import load_scenario
     from backend.physics.solver.simulation import simulate
 
     sc = load_scenario(EXAMPLE)
-    sc.solver.rail_velocity_in_creepage = rail_velocity
-    print(f"rail velocities in the creepages: {rail_velocity}")
+    if rail_velocity is not None:
+        sc.solver.rail_velocity_in_creepage = rail_velocity
+    print("rail velocities in the creepages: " + ("the track model's default (flexible: on, lumped: off)"
+                                                  if rail_velocity is None else str(rail_velocity)))
     print(f"machine load average: {os.getloadavg()[0]:.2f}; reference kernel {statistics.median(reference_us()):.3f} µs per unit")
     print("cars km/h track     outcome    max Q/P (car axle side @ m)  max H kN (car axle @ m)  max dP/P0  "
           "roll mrad  spread mm  gap mm  dt us  RTF")
@@ -311,8 +314,11 @@ def main() -> None:
                     help="track models to time (default both)")
     ap.add_argument("--yard-matrix", action="store_true",
                     help="run the yard example for 1 and 6 cars at 5-25 km/h and print the key results")
-    ap.add_argument("--rail-velocity", action="store_true",
-                    help="--yard-matrix: the rails' velocities in the creepages (solver.rail_velocity_in_creepage)")
+    ap.add_argument("--rail-velocity", action="store_true", default=None,
+                    help="--yard-matrix: the rails' velocities in the creepages on either track "
+                         "(solver.rail_velocity_in_creepage; default: the track model's, on for the flexible track)")
+    ap.add_argument("--no-rail-velocity", dest="rail_velocity", action="store_false",
+                    help="--yard-matrix: the rails' velocities out of the creepages on either track")
     ap.add_argument("--speeds", type=float, nargs="+", default=[5.0, 10.0, 15.0, 20.0, 25.0],
                     help="--yard-matrix: speeds [km/h]")
     ap.add_argument("--guard", action="store_true",

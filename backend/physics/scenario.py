@@ -233,14 +233,24 @@ class SolverSpec(_Strict):
                            "(one conformal region counted once) or sum each point's own Hertz force")
     spin: Literal["quasi_static", "dynamic"] = Field(
         "quasi_static", description="wheelset spin perturbation: quasi-static (Σ r Fx = 0) or the pitch DOF")
-    rail_velocity_in_creepage: bool = Field(
-        False, description="the rails' velocities in the creepages: the lumped rail masses' (stiff; needs a "
-                           "~0.1 ms step) or the flexible rail heads' (the engine then steps at ~1e-6 s at 10 km/h)")
+    rail_velocity_in_creepage: bool | None = Field(
+        None, description="the rails' velocities in the creepages: the lumped rail masses' (stiff; needs a "
+                          "~0.1 ms step) or the flexible rail heads' (with the implicit creep treatment, which "
+                          "'auto' takes, at the flexible track's own step; ~1e-6 s at 10 km/h explicit); "
+                          "unset: on for the flexible track, off for the lumped")
     creep_damping: Literal["auto", "implicit", "explicit"] = Field(
         "auto", description="creep forces' f/v damping of the wheelset rates: explicit (the stable step "
                             "shrinks as the speed falls), implicit (a linearly implicit correction: "
                             "steps up to 2e-4 s at any speed, ~30 % more work per step) or auto "
                             "(explicit where it allows the step, else implicit)")
+
+    def rail_rates(self, track_model: str) -> bool:
+        """Whether the rails' velocities enter the creepages on ``track_model``: as set, else on the
+        flexible track (without them its rail heads chatter at 5–20 km/h, docs/track.md) and off on the
+        lumped one."""
+        if self.rail_velocity_in_creepage is not None:
+            return bool(self.rail_velocity_in_creepage)
+        return track_model == "flexible"
 
 
 class TrackSpec(_Strict):

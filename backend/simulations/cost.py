@@ -50,9 +50,14 @@ FLEXIBLE_STEP_S = 7.0e-5
 #: The flexible track's cost per step and car over the lumped track's: 1.4-1.6 (1 and 6 cars, CPU
 #: time and `benchmarks/dynamics.py --track lumped flexible`; docs/track.md, "Cost"), rounded up.
 FLEXIBLE_COST_FACTOR = 2.0
-#: With the rails' velocities in the creepages the flexible track's step is bounded by their creep
-#: damping, ≈ proportional to speed: 8.9e-7 s at 10 km/h (engine.rail_creep_rate) [s per km/h].
+#: With the rails' velocities in the creepages the flexible track's explicit step is bounded by their
+#: creep damping, ≈ proportional to speed: 8.9e-7 s at 10 km/h (engine.rail_creep_rate) [s per km/h]
+#: (a scenario forcing ``creep_damping = "explicit"``).
 RAIL_CREEP_STEP_S_PER_KMH = 8.9e-8
+#: The implicit creep treatment of the rails' rates (kernel.flexible_creep_filter) takes the flexible
+#: step; its cost per step over the flexible track's without the rails' rates: 1.7 (1 car, yard
+#: example at 25 km/h, docs/track.md), rounded up.
+RAIL_RATES_COST_FACTOR = 2.0
 #: Most cases of one sweep (speeds × states × seeds).
 MAX_SWEEP_CASES = 400
 #: Most mileage steps of one forecast: ``to_km / step_km`` (the depth step control may split a
@@ -167,10 +172,13 @@ def run_estimate(scenario: Scenario, extent: tuple[float, float], *, cars: int, 
                     f"simulated, over the {MAX_SIMULATED_TIME_S:g} s limit; raise the speed, shorten the run "
                     f"({prefix}line.start_chainage_m / end_chainage_m) or set {prefix}solver.max_simulated_time_s")
     flexible = scenario.track.model == "flexible"
+    rail_rates = sol.rail_rates(scenario.track.model)
     if sol.time_step_s is not None:
         dt = sol.time_step_s
-    elif flexible and sol.rail_velocity_in_creepage:
+    elif flexible and rail_rates and sol.creep_damping == "explicit":
         dt = min(FLEXIBLE_STEP_S, 0.9 * RAIL_CREEP_STEP_S_PER_KMH * v_kmh)
+    elif flexible and rail_rates:
+        dt = FLEXIBLE_STEP_S  # the implicit treatment of the rails' rates ("auto" takes it)
     elif sol.creep_damping == "explicit":
         dt = min(FLEXIBLE_STEP_S if flexible else DEFAULT_STEP_S, 0.9 * EXPLICIT_STEP_S_PER_KMH * v_kmh)
     elif flexible:
@@ -193,7 +201,11 @@ def run_estimate(scenario: Scenario, extent: tuple[float, float], *, cars: int, 
                     f"channels {scenario.channels} would take {size / 2**30:.1f} GiB, over the "
                     f"{MAX_RECORD_BYTES / 2**30:g} GiB limit; lower the record rate, shorten the run or drop the "
                     "'contact_points' / 'state' channels")
-    cpu = steps * cars * STEP_CPU_S_PER_CAR * (FLEXIBLE_COST_FACTOR if flexible else 1.0) + RUN_SETUP_CPU_S
+    factor = 1.0
+    if flexible:
+        factor = FLEXIBLE_COST_FACTOR * (RAIL_RATES_COST_FACTOR if rail_rates and sol.creep_damping != "explicit"
+                                         else 1.0)
+    cpu = steps * cars * STEP_CPU_S_PER_CAR * factor + RUN_SETUP_CPU_S
     return Estimate(cpu, f"{steps:,} steps of {dt:.3g} s × {cars} car(s)" + (" on the flexible track" if flexible else ""))
 
 

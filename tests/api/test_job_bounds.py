@@ -125,19 +125,23 @@ def test_a_job_over_the_cpu_budget_is_refused_with_the_estimate_and_the_setting(
 
 
 def test_a_flexible_track_run_with_the_rails_velocities_is_estimated_at_its_own_step(keyed) -> None:
-    """The flexible track with the rails' velocities in the creepages steps at ≈ 8e-7 s at 10 km/h
-    (their creep damping, docs/track.md) and costs 2 times the lumped track per step: the whole
-    yard line at 10 km/h, 1 car, ≈ 8e7 steps, ≈ 1 900 CPU s, is over a 600 s budget, where the same
-    run on the lumped track (≈ 3e5 steps, ≈ 6 CPU s) is accepted."""
+    """The flexible track with the rails' velocities in the creepages: with the explicit creep
+    treatment it steps at ≈ 8e-7 s at 10 km/h (their creep damping, docs/track.md) and costs 2 times
+    the lumped track per step, so the whole yard line at 10 km/h, 1 car, ≈ 8e7 steps, ≈ 1 900 CPU s,
+    is over a 600 s budget; with the implicit treatment ("auto" takes it) it steps at the flexible
+    track's 7e-5 s at 2 × 2 times the lumped cost, ≈ 1e6 steps, ≈ 45 CPU s, and is accepted, as is the
+    same run on the lumped track (≈ 3e5 steps, ≈ 6 CPU s)."""
     client, keys, _ = keyed
     lumped = _scenario(speed={"constant_kmh": 10.0})
     lumped["scenario"]["scenario"]["line"] = {"name": "zhou2023-yard"}
     assert client.post("/api/v1/simulations", json=lumped, headers=keys["admin"]).status_code == 202
     body = _scenario(speed={"constant_kmh": 10.0}, track={"model": "flexible"},
-                     solver={"rail_velocity_in_creepage": True})
+                     solver={"rail_velocity_in_creepage": True, "creep_damping": "explicit"})
     body["scenario"]["scenario"]["line"] = {"name": "zhou2023-yard"}
     problem = _refused(keyed, "/api/v1/simulations", body, "RAILWEAR_MAX_JOB_CPU_S", "flexible track")
     assert 1200 < problem["estimate_cpu_s"] < 3000
+    body["scenario"]["scenario"]["solver"]["creep_damping"] = "auto"
+    assert client.post("/api/v1/simulations", json=body, headers=keys["admin"]).status_code == 202
 
 
 def test_an_engineer_key_over_its_job_quota_gets_429_and_an_admin_key_does_not(keyed) -> None:
@@ -172,16 +176,32 @@ def test_a_test_sized_simulation_is_accepted(keyed) -> None:
 
 
 def test_the_flexible_estimate_takes_the_explicit_step_auto_keeps_at_low_speed() -> None:
-    """``creep_damping = "auto"`` keeps the explicit step on the flexible track while the implicit one
-    is not ``IMPLICIT_MIN_GAIN`` longer: where the creep damping bounds it (low speed) the step falls
-    to 7e-5 / 1.4 = 5e-5 s, and the estimate counts those steps (at 25 km/h the rails' contact bound,
-    7e-5 s, holds)."""
+    """Without the rails' rates in the creepages, ``creep_damping = "auto"`` keeps the explicit step on
+    the flexible track while the implicit one is not ``IMPLICIT_MIN_GAIN`` longer: where the creep
+    damping bounds it (low speed) the step falls to 7e-5 / 1.4 = 5e-5 s, and the estimate counts those
+    steps (at 25 km/h the rails' contact bound, 7e-5 s, holds). With them (the flexible track's
+    default) "auto" takes the implicit treatment at 7e-5 s at every speed, at ``RAIL_RATES_COST_FACTOR``
+    times the cost per step."""
     from backend.physics.scenario import scenario_from_dict
-    from backend.simulations.cost import FLEXIBLE_STEP_S, run_estimate
+    from backend.simulations.cost import (
+        FLEXIBLE_STEP_S,
+        RAIL_RATES_COST_FACTOR,
+        RUN_SETUP_CPU_S,
+        run_estimate,
+    )
 
     sc = scenario_from_dict({"line": {"name": "zhou2023-yard"}, "track": {"model": "flexible"},
-                             "speed": {"constant_kmh": 25.0}})
+                             "speed": {"constant_kmh": 25.0}, "solver": {"rail_velocity_in_creepage": False}})
     fast = run_estimate(sc, (0.0, 150.0), cars=1, speed_kmh=25.0)
     slow = run_estimate(sc, (0.0, 150.0), cars=1, speed_kmh=6.0)
     assert f"of {FLEXIBLE_STEP_S:.3g} s" in fast.detail
     assert "of 5e-05 s" in slow.detail
+    rates = scenario_from_dict({"line": {"name": "zhou2023-yard"}, "track": {"model": "flexible"},
+                                "speed": {"constant_kmh": 25.0}})
+    for v, without in ((25.0, fast), (6.0, slow)):
+        with_rates = run_estimate(rates, (0.0, 150.0), cars=1, speed_kmh=v)
+        assert f"of {FLEXIBLE_STEP_S:.3g} s" in with_rates.detail
+        steps = float(with_rates.detail.split(" steps")[0].replace(",", ""))
+        steps_without = float(without.detail.split(" steps")[0].replace(",", ""))
+        assert (with_rates.cpu_s - RUN_SETUP_CPU_S) / steps == pytest.approx(
+            RAIL_RATES_COST_FACTOR * (without.cpu_s - RUN_SETUP_CPU_S) / steps_without, rel=1e-9)

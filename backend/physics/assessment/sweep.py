@@ -698,7 +698,7 @@ def model_limitations(scenario: Any) -> list[str]:
             return []
     if not isinstance(scenario, Scenario):
         return []
-    return track_warnings(scenario.track.model, scenario.solver.rail_velocity_in_creepage)
+    return track_warnings(scenario.track.model, scenario.solver.rail_rates(scenario.track.model))
 
 
 def _unsupported(request: SweepRequest, decisions: Mapping[str, Decision]) -> dict[str, Decision]:

@@ -402,9 +402,10 @@ def time_step_bound(model: TrainModel, contact: ContactSetup, line: LineSamples,
         if und < best["time_step_bound_s"]:
             best["time_step_bound_s"] = und
             best["omega_max_rad_s"] = omega
-        if contact.cp[L.CP_RAIL_VELOCITY] > 0.5:
-            # the rails' rates in the creepages: the creep damping on the rails' contact points,
-            # explicit with either creep treatment (kernel.creep_filter solves the wheelsets only)
+        if contact.cp[L.CP_RAIL_VELOCITY] > 0.5 and kappa == 0.0:
+            # the rails' rates in the creepages: the creep damping on the rails' contact points bounds
+            # the explicit step; the implicit one (kernel.flexible_creep_filter solves the wheelsets and
+            # the rails' modes together) takes the damped rates at λΔt / (1 + κλΔt) < 1 at any step
             creep_bound, lam = _rail_creep_bound(model, contact, line, q0, s_ref, v)
             # creep damping grows as N^(2/3): the load factor once more on top of the N^(1/3) below
             creep_bound *= load_factor ** (-1.0 / 3.0)

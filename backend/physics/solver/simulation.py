@@ -45,7 +45,7 @@ from .validity import track_warnings
 #: Version of the dynamics' results: a change that moves them (not a speed-up) raises it, and
 #: a stored speed decision made by another version is recomputed by the nightly check
 #: (``decisions.service.inputs_digest`` includes it).
-DYNAMICS_MODEL_VERSION = 5
+DYNAMICS_MODEL_VERSION = 6
 DYNAMICS_MODEL_HISTORY = {
     1: "a run starting mid-line began on full track irregularity (its fade-in sat at the line's start)",
     2: "the irregularity fades in over the 10 m ahead of each run's own start",
@@ -55,6 +55,9 @@ DYNAMICS_MODEL_HISTORY = {
        "it fades out over 10 m beyond the line's end and its gauge is held within tolerance on the line only "
        "(no wheel meets it outside); 'auto' creep damping stays explicit where the implicit bound is no longer "
        "(the flexible track)",
+    6: "the flexible track takes the rails' velocities in the creepages unless the scenario leaves them out, "
+       "with their creep damping treated implicitly together with the rails' modes (kernel.flexible_creep_filter) "
+       "at the flexible track's own step",
 }
 _CONTACT_CACHE: OrderedDict[str, tuple[ContactSetup, np.ndarray]] = OrderedDict()
 _PROFILE_CACHE: dict[str, Any] = {}
@@ -132,7 +135,7 @@ def _contact(scenario: Scenario, n_wheelsets: int, wheel_profiles, rail_profiles
     if sol.contact == "conical":
         cc = ConicalContact(conicity=sol.conicity, contact_angle=float(np.arctan(sol.conicity)), creep=sol.creep,
                             quasi_static_spin=sol.spin == "quasi_static",
-                            rail_velocity_in_creepage=sol.rail_velocity_in_creepage)
+                            rail_velocity_in_creepage=bool(sol.rail_velocity_in_creepage))
         return ContactSetup(cc.parameter_vector(params.wheel_radius)), np.zeros((n_wheelsets, 2))
     pr = scenario.profiles
     # wheel profile per wheelset/side
@@ -179,11 +182,11 @@ def _contact(scenario: Scenario, n_wheelsets: int, wheel_profiles, rail_profiles
             _CONTACT_CACHE.move_to_end(key)
             setup, index = _CONTACT_CACHE[key]
             return with_contact_options(setup, creep=sol.creep, quasi_static_spin=spin_qs,
-                                        rail_velocity_in_creepage=sol.rail_velocity_in_creepage,
+                                        rail_velocity_in_creepage=bool(sol.rail_velocity_in_creepage),
                                         overlaps=sol.overlapping_points), index
         canon = [uniq[_digest(a, b)] for a, b in pairs]
         setup, index = profile_contact(canon, rl, rr, assembly, creep=sol.creep, quasi_static_spin=spin_qs,
-                                       rail_velocity_in_creepage=sol.rail_velocity_in_creepage)
+                                       rail_velocity_in_creepage=bool(sol.rail_velocity_in_creepage))
     except ValueError as exc:
         raise ProfileContactError(f"profiles: {exc}") from None
     _CONTACT_CACHE[key] = (setup, index)
@@ -430,6 +433,11 @@ def simulate(
     -------
     SimulationResult  channels (SI arrays), summary (JSON-ready, CLI contract) and outcome
     """
+    # the rails' rates in the creepages as the track model takes them (unset: on the flexible track)
+    track_name = track if track is not None else scenario.track.model
+    if scenario.solver.rail_velocity_in_creepage is None:
+        scenario = scenario.model_copy(update={"solver": scenario.solver.model_copy(
+            update={"rail_velocity_in_creepage": scenario.solver.rail_rates(track_name)})})
     n_cars = int(cars) if cars is not None else scenario.cars
     if not 1 <= n_cars <= 6:
         raise ScenarioError(f"cars: must be 1-6, got {n_cars}")
@@ -569,7 +577,7 @@ def simulate(
                                "right": {"tread": zones[1][0], "flange": zones[1][1]}}
     res.summary["contact_jumps"] = list(getattr(contact, "jumps", ()))
     res.summary["rail_velocity_in_creepage"] = bool(scenario.solver.rail_velocity_in_creepage)
-    res.summary["track_warnings"] = track_warnings(track_model, scenario.solver.rail_velocity_in_creepage)
+    res.summary["track_warnings"] = track_warnings(track_model, bool(scenario.solver.rail_velocity_in_creepage))
     res.channels = _select(res.channels, scenario.channels)
     res.channels["static_axle_load"] = np.array(params.static_axle_load)
     # the flange coefficient per rail (what Nadal's limit takes); the tread's beside it

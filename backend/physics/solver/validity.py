@@ -8,9 +8,9 @@ from __future__ import annotations
 #: 1 car, docs/track.md and docs/studies/zhou2023.md)
 FLEXIBLE_WITHOUT_RAIL_VELOCITY = (
     "flexible track without the rails' velocities in the creepages: the creep forces do not damp the rail head "
-    "against the wheel; on the yard example the wheel loads chatter at 5-20 km/h (H up to 276 kN) and at 25 km/h "
-    "dP/P is 0.81 against 0.34 with them; set solver.rail_velocity_in_creepage = true (a step of about 1e-6 s "
-    "at 10 km/h, docs/track.md)")
+    "against the wheel; on the yard example the wheel loads chatter at 5-20 km/h (at 10 km/h over 90-150 m P 0-207 kN "
+    "and H 117 kN against 45-82 kN and 36 kN with them); set solver.rail_velocity_in_creepage = true or leave it unset (the "
+    "flexible track's default, docs/track.md)")
 
 
 def track_warnings(track_model: str, rail_velocity_in_creepage: bool) -> list[str]:

@@ -163,13 +163,16 @@ def test_a_flexible_track_without_the_rails_rates_gives_no_decision():
     speed: on the flexible track without the rails' velocities in the creepages the yard's wheel
     loads chatter at 5–20 km/h (docs/track.md), so every state's decision is unresolved and names
     the option, on the plain and the staged (sequential seed rule) path and for a scenario given
-    as a mapping (the service's form). The per-speed tables keep their values; with the option on,
-    or on the lumped track, the decisions are the constructed ones."""
+    as a mapping (the service's form). The per-speed tables keep their values; with the option on
+    (set, or unset: the flexible track's default), or on the lumped track, the decisions are the
+    constructed ones."""
     from backend.physics.scenario import load_scenario
 
     sc = load_scenario(os.path.join(os.path.dirname(__file__), "..", "..", "..", "examples", "zhou2023-yard.toml"))
-    flexible = sc.model_copy(update={"track": sc.track.model_copy(update={"model": "flexible"})})
+    flexible = sc.model_copy(update={"track": sc.track.model_copy(update={"model": "flexible"}),
+                                     "solver": sc.solver.model_copy(update={"rail_velocity_in_creepage": False})})
     with_rates = flexible.model_copy(update={"solver": sc.solver.model_copy(update={"rail_velocity_in_creepage": True})})
+    unset = flexible.model_copy(update={"solver": sc.solver})  # the flexible track's default: with them
     for scenario in (flexible, flexible.model_dump(mode="json")):
         for staged in (False, True):
             res = run_sweep(make_request(scenario, SPEEDS, states=STATES, seeds=1), fake_evaluator, max_workers=1,
@@ -183,7 +186,7 @@ def test_a_flexible_track_without_the_rails_rates_gives_no_decision():
             # the staged rule runs no further seeds for a decision it cannot resolve: seed 0's 24 ms
             assert res.tables["new-new"][SPEEDS[4]]["q_over_p_over_limit_s"].value == pytest.approx(0.024, abs=1e-9)
             assert {sd for (_, _, sd) in res.runs} == {0}
-    for scenario in (with_rates, sc):
+    for scenario in (with_rates, unset, unset.model_dump(mode="json"), sc):
         res = run_sweep(make_request(scenario, SPEEDS, states=STATES, seeds=1), fake_evaluator, max_workers=1)
         assert res.decisions["new-new"].safe_speed == pytest.approx(20 * KMH)
         assert res.decisions["new-new"].resolved is None

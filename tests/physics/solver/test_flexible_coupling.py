@@ -124,19 +124,23 @@ def test_scenario_refuses_flexible_with_a_rigid_rail():
 def test_flexible_runs_without_the_rails_velocities_carry_a_warning():
     """A flexible-track run without the rails' velocities in the creepages says so in its summary
     (``track_warnings``: at 5–20 km/h the yard's wheel loads chatter without them, docs/track.md);
-    with them, and on the lumped track, there is no warning."""
-    without = simulate(_yard(), cars=1, speed_kmh=V_KMH, irregularity="none", track="flexible",
+    with them (the flexible track's default when the scenario leaves them unset), and on the lumped
+    track (where unset means without), there is no warning."""
+    off = _yard(solver=_yard().solver.model_copy(update={"rail_velocity_in_creepage": False}))
+    without = simulate(off, cars=1, speed_kmh=V_KMH, irregularity="none", track="flexible",
                        max_simulated_time_s=0.02)
     assert without.summary["rail_velocity_in_creepage"] is False
     assert len(without.summary["track_warnings"]) == 1
     assert "solver.rail_velocity_in_creepage = true" in without.summary["track_warnings"][0]
-    sc = _yard(solver=_yard().solver.model_copy(update={"rail_velocity_in_creepage": True}))
-    with_rates = simulate(sc, cars=1, speed_kmh=V_KMH, irregularity="none", track="flexible",
-                          max_simulated_time_s=0.002)
+    assert _yard().solver.rail_velocity_in_creepage is None
+    with_rates = simulate(_yard(), cars=1, speed_kmh=V_KMH, irregularity="none", track="flexible",
+                          max_simulated_time_s=0.02)
+    assert with_rates.summary["rail_velocity_in_creepage"] is True
     assert with_rates.summary["outcome"]["status"] == "completed"
-    assert with_rates.summary["time_step_s"] < 1e-5 and with_rates.summary["track_warnings"] == []
+    # the implicit creep treatment takes the rails' rates at the flexible track's own step
+    assert with_rates.summary["time_step_s"] > 5e-5 and with_rates.summary["track_warnings"] == []
     lumped = simulate(_yard(), cars=1, speed_kmh=V_KMH, irregularity="none", max_simulated_time_s=0.02)
-    assert lumped.summary["track_warnings"] == []
+    assert lumped.summary["track_warnings"] == [] and lumped.summary["rail_velocity_in_creepage"] is False
 
 
 def test_cli_simulate_track_flag(tmp_path, capsys):
@@ -224,19 +228,54 @@ def test_rail_creep_bound_is_where_the_linearised_step_map_turns_unstable(monkey
 
 
 def test_rail_velocity_in_the_creepages_sets_the_flexible_step(monkeypatch):
-    """``solver.rail_velocity_in_creepage`` is accepted on the flexible track; the step bound then
-    includes the rails' creep damping (``rail_creep_bound_s``), far below the contact bound at
-    10 km/h, and the engine may choose a step below the 1e-5 s a scenario may ask for."""
+    """``solver.rail_velocity_in_creepage`` is accepted on the flexible track. With the explicit creep
+    treatment the step bound then includes the rails' creep damping (``rail_creep_bound_s``), far
+    below the contact bound at 10 km/h, and the engine may choose a step below the 1e-5 s a scenario
+    may ask for; with the implicit one (kernel.flexible_creep_filter, the wheelsets and the rails'
+    modes solved together) the contact on the rails' modes bounds it, as without the rails' rates."""
     from backend.physics.solver import engine
 
     sc = scenario_from_dict({"line": {"name": "zhou2023-yard"}, "speed": {"constant_kmh": 10.0},
                              "solver": {"rail_velocity_in_creepage": True}, "track": {"model": "flexible"}})
     assert sc.solver.rail_velocity_in_creepage and sc.track.model == "flexible"
     model, contact, line, q0, s_ref, v, _ = _flexible_setup(monkeypatch, 10.0, rail_velocity_in_creepage=True)
-    with_rail = engine.time_step_bound(model, contact, line, s_ref, v, q0=q0, creep_damping="implicit")
-    assert with_rail["rail_creep_bound_s"] < 0.1 * with_rail["rail_contact_bound_s"]
-    assert with_rail["time_step_bound_s"] < 1e-5
+    explicit = engine.time_step_bound(model, contact, line, s_ref, v, q0=q0, creep_damping="explicit")
+    assert explicit["rail_creep_bound_s"] < 0.1 * explicit["rail_contact_bound_s"]
+    assert explicit["time_step_bound_s"] < 1e-5
+    implicit = engine.time_step_bound(model, contact, line, s_ref, v, q0=q0, creep_damping="implicit",
+                                      rail_contact=(explicit["rail_contact_bound_s"],
+                                                    explicit["rail_contact_omega_rad_s"]))
+    assert "rail_creep_bound_s" not in implicit
+    assert implicit["time_step_bound_s"] > 5e-5
     model, contact, line, q0, s_ref, v, _ = _flexible_setup(monkeypatch, 10.0)
     without = engine.time_step_bound(model, contact, line, s_ref, v, q0=q0, creep_damping="implicit")
     assert "rail_creep_bound_s" not in without
     assert without["time_step_bound_s"] > 5e-5
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="2.4 million explicit steps")
+def test_the_implicit_rail_rates_follow_the_explicit_step_where_a_rail_head_slides():
+    """The flexible track with the rails' rates in the creepages at its own step (7.07e-5 s, the
+    implicit creep treatment, kernel.flexible_creep_filter) against the explicit step at 0.9 × the
+    rails' creep-damping bound (1.2e-6 s): 1 car, the yard example's FRA 5 seed 1, 15 km/h, chainage
+    0–12 m. Near 10 m the right wheel of axle 2 slides laterally on its rail head. Every wheel's Q and
+    P after the first 0.2 s (the settling) stay within 5 kN of the explicit run's (measured: 3.6 and
+    1.9 kN). With the saturated creep law's tangent in the filter instead of its secant the head's
+    slip is not damped and the difference reaches 34 kN in Q (docs/track.md)."""
+    runs = {}
+    for mode in ("auto", "explicit"):
+        sc = _yard(solver=_yard().solver.model_copy(update={"creep_damping": mode}),
+                   line=_yard().line.model_copy(update={"end_chainage_m": 12.0}))
+        runs[mode] = simulate(sc, cars=1, speed_kmh=15.0, track="flexible")
+    implicit, explicit = runs["auto"], runs["explicit"]
+    assert implicit.summary["stability"]["creep_damping"] == "implicit"
+    assert implicit.summary["time_step_s"] > 50 * explicit.summary["time_step_s"]
+    ti = np.asarray(implicit.channels["time"])
+    te = np.asarray(explicit.channels["time"])
+    late = ti > 0.2
+    for name in ("wheel_lateral_force_Q", "wheel_vertical_force_P"):
+        a = np.asarray(implicit.channels[name])
+        b = np.asarray(explicit.channels[name])
+        for iw in range(a.shape[0]):
+            worst = np.abs(a[iw] - np.interp(ti, te, b[iw]))[late].max()
+            assert worst < 5e3, (name, iw, worst)

@@ -140,19 +140,27 @@ def test_auto_mode_is_explicit_where_the_explicit_step_suffices():
 
 
 def test_auto_mode_stays_explicit_where_the_implicit_step_is_no_longer():
-    """On the flexible track the rails' contact modes bound the step with either creep treatment
-    (7.9e-5 s on the yard at 25 km/h), so "auto" keeps the explicit one, which costs ≈ 13 % less
-    per flexible step: the implicit filter is taken only where its own bound lengthens the step by
-    ``IMPLICIT_MIN_GAIN`` (the lumped track at 5 km/h: 3e-4 s against 1.4e-4 s)."""
+    """On the flexible track without the rails' rates in the creepages the rails' contact modes bound
+    the step with either creep treatment (7.9e-5 s on the yard at 25 km/h), so "auto" keeps the
+    explicit one, which costs ≈ 13 % less per flexible step: the implicit filter is taken only where
+    its own bound lengthens the step by ``IMPLICIT_MIN_GAIN`` (the lumped track at 5 km/h: 3e-4 s
+    against 1.4e-4 s). With the rails' rates in (the flexible track's default) the explicit step is
+    bounded by their creep damping (2e-6 s at 25 km/h), so "auto" takes the implicit treatment, at the
+    contact bound."""
     from backend.physics.solver import simulation as S
 
     sc = load_scenario(EXAMPLE)
-    flexible = sc.model_copy(update={"track": sc.track.model_copy(update={"model": "flexible"})})
+    flexible = sc.model_copy(update={"track": sc.track.model_copy(update={"model": "flexible"}),
+                                     "solver": sc.solver.model_copy(update={"rail_velocity_in_creepage": False})})
     res = simulate(flexible, cars=1, speed_kmh=25.0, seed=0, max_simulated_time_s=0.01)
     stab = res.summary["stability"]
     assert stab["creep_damping"] == "explicit"
     assert res.summary["time_step_s"] == pytest.approx(0.9 * stab["time_step_bound_s"])
     assert res.summary["time_step_s"] * S.IMPLICIT_MIN_GAIN < S.DEFAULT_MAX_STEP  # short of the lumped cap
+    rates = flexible.model_copy(update={"solver": sc.solver})
+    with_rates = simulate(rates, cars=1, speed_kmh=25.0, seed=0, max_simulated_time_s=0.01)
+    assert with_rates.summary["stability"]["creep_damping"] == "implicit"
+    assert with_rates.summary["time_step_s"] == pytest.approx(res.summary["time_step_s"], rel=1e-6)
     lumped = simulate(sc, cars=1, speed_kmh=5.0, seed=0, max_simulated_time_s=0.01)
     assert lumped.summary["stability"]["creep_damping"] == "implicit"
     assert lumped.summary["time_step_s"] == pytest.approx(S.IMPLICIT_MAX_STEP)

@@ -115,3 +115,10 @@ NCB = 25
 # wheelset x, y, z, roll, yaw, left rail y, z, right rail y, z
 NCD = 9
 CD_ROWS = 7  # work rows: gx, gy, gs, hx, hy, hs, quasi-static-spin projection
+#: κ of the implicit creep treatment on the flexible rails' coordinates (track.flexible_creep_filter).
+#: The rail head's effective mass (≈ 5 kg laterally) under creep damping f/v ≈ 1e7 N s/m relaxes
+#: 100–1000 times faster than the step, and the filtered rate λΔt / (1 + κλΔt) tends to 1/κ. Zhai's
+#: velocity update is the two-step Adams–Bashforth rule, whose roots on ẋ = −λ'x at λ'Δt = 1 are
+#: 0.5 and −1: with κ = 1 that limit is an undamped period-2 oscillation. With κ = 2 they are 0.64
+#: and −0.39 (z² − z/4 − 1/4 = 0). The wheelset's own coordinates keep the engine's κ.
+RAIL_CREEP_KAPPA = 2.0

@@ -683,6 +683,9 @@ def contact_loads(q, v, body, ws, rail, cp, trk, trk_work, acc, record, rec_whee
     rail_vel = 1.0 if cp[CP_RAIL_VELOCITY] > 0.5 else 0.0
     flex = trk[0, TK_ON] > 0.5
     head = trk[0, TK_HEAD]
+    # on the flexible rails with their rates in the creepages the block is the saturated law's secant
+    # ε K G (track.flexible_creep_filter: the light rail head slides where the tangent vanishes)
+    secant = flex and rail_vel > 0.0
     for w in range(ws.shape[0]):
         npt = int(cbuf[w, 0, CB_NPT])
         o = 6 * int(ws[w, W_BODY])
@@ -758,12 +761,13 @@ def contact_loads(q, v, body, ws, rail, cp, trk, trk_work, acc, record, rec_whee
                 slope = 0.0
                 if creep > 1:
                     eps = she_factor(fx, fy, cbuf[w, ip, CB_MU], nf)
-                    slope = she_slope(fx, fy, cbuf[w, ip, CB_MU], nf)
+                    slope = 0.0 if secant else she_slope(fx, fy, cbuf[w, ip, CB_MU], nf)
                     fx *= eps
                     fy *= eps
                     mz *= eps
                 # tangent creep damping C = Σ H T K G: G = ∂(cx, cy, spin)/∂q̇, K the creep coefficients,
-                # T = ε I + (dε/dβ)/(|F| μN) F Fᵀ the saturation's tangent (β from Fx, Fy only)
+                # T = ε I + (dε/dβ)/(|F| μN) F Fᵀ the saturation's tangent (β from Fx, Fy only; the
+                # secant ε I where ``secant``)
                 _creep_rows(cbuf, w, ip, psi, v, rail_vel, cwork)
                 for j in range(NCD):
                     cwork[0, j] -= rr * cwork[6, j]

@@ -27,11 +27,12 @@ from .common import (
     NCB,
     NCD,
     NFRAME,
+    RAIL_CREEP_KAPPA,
     borrowed,
 )
 from .frames import body_point_acceleration
 from .rhs import rhs
-from .track import flexible_window_shift
+from .track import _solve_in_place, flexible_creep_filter, flexible_creep_work, flexible_window_shift
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -84,45 +85,19 @@ def creep_filter(a, cdamp, cidx, cmass, kdt, mat, vec, nsol):
                 mat[i, j] = km * cdamp[w, i, j] if (gi >= 0 and cidx[w, j] >= 0) else 0.0
             if i < ncol:
                 mat[i, i] += 1.0
-            vec[i] = a[gi] if gi >= 0 else 0.0
-        for k in range(nsol):  # Gaussian elimination, partial pivoting
-            p = k
-            best = abs(mat[k, k])
-            for i in range(k + 1, nsol):
-                if abs(mat[i, k]) > best:
-                    best = abs(mat[i, k])
-                    p = i
-            if p != k:
-                for j in range(nsol):  # the columns from nsol on are not read
-                    tmp = mat[k, j]
-                    mat[k, j] = mat[p, j]
-                    mat[p, j] = tmp
-                tmp = vec[k]
-                vec[k] = vec[p]
-                vec[p] = tmp
-            piv = mat[k, k]
-            for i in range(k + 1, nsol):
-                f = mat[i, k] / piv
-                if f != 0.0:
-                    for j in range(k, nsol):
-                        mat[i, j] -= f * mat[k, j]
-                    vec[i] -= f * vec[k]
-        for i in range(nsol - 1, -1, -1):
-            acc = vec[i]
-            for j in range(i + 1, nsol):
-                acc -= mat[i, j] * vec[j]
-            vec[i] = acc / mat[i, i]
+            vec[i, 0] = a[gi] if gi >= 0 else 0.0
+        _solve_in_place(mat, vec, nsol, 1)  # the columns from nsol on are not read
         for i in range(nsol, NCD):  # rails: x_r = a_r − A_rw x_w
             if cidx[w, i] < 0:
                 continue
-            acc = vec[i]
+            acc = vec[i, 0]
             for j in range(nsol):
-                acc -= mat[i, j] * vec[j]
-            vec[i] = acc
+                acc -= mat[i, j] * vec[j, 0]
+            vec[i, 0] = acc
         for i in range(NCD):
             gi = cidx[w, i]
             if gi >= 0:
-                a[gi] = vec[i]
+                a[gi] = vec[i, 0]
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -215,9 +190,12 @@ def run_loop(
     trk_work = np.zeros((nwh, NTW))
     trk_tmp = np.zeros(max(1, int(trk[0, TK_MODES])))
     flex = trk[0, TK_ON] > 0.5
-    cvec = np.zeros(NCD)
+    cvec = np.zeros((NCD, 1))
     kdt = creep_kappa * dt
     csol = NCD if cp[CP_RAIL_VELOCITY] > 0.5 else 5
+    # the flexible rails' rates in the creepages: the filter solves wheelsets and modes together
+    flex_creep = flex and csol == NCD and kdt > 0.0
+    fw = flexible_creep_work(ws, trk)
     s = s_start
     t = t_start
     irec = irec0
@@ -263,7 +241,10 @@ def run_loop(
         rhs(bq, bqd, s, v, vdot, bbody, bconn, bws, brail, bcp, bth, btd, bline, line_s0, line_ds,
             blim, blimt, bgp, bcpl, btrk, btrt, btrm, btrw, bframes, ba, do_rec, brw, brp, brl, brc, bst, bwork, bcbuf, btp, bcd, bcw)
         if kdt > 0.0 and v > 1e-3:
-            creep_filter(a, cdamp, cidx, cmass, kdt, cmat, cvec, csol)
+            if flex_creep:
+                flexible_creep_filter(a, cdamp, cidx, cmass, kdt, RAIL_CREEP_KAPPA * dt, ws, trk, trk_tab, trk_work, fw)
+            else:
+                creep_filter(a, cdamp, cidx, cmass, kdt, cmat, cvec, csol)
         nbad = 0  # branch-free count (vectorises); NaN counts as bad
         for i in range(n):
             nbad += 0 if (abs(a[i]) < 1e12 and abs(q[i]) < 1e3) else 1

@@ -4,6 +4,7 @@ modal states on their moving windows (backend.physics.track.flexible).
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from ..layout import (
@@ -16,11 +17,13 @@ from ..layout import (
     TK_BLOCK,
     TK_DX,
     TK_FRONT,
+    TK_HEAD,
     TK_LEAD_OFFSET,
     TK_LENGTH,
     TK_MODES,
     TK_NGRID,
     TK_OFFSET,
+    TK_ON,
     TK_SHIFT_SPANS,
     TK_SPAN,
     TK_X0,
@@ -169,3 +172,214 @@ def flexible_window_shift(q, qd, a_prev, trk, trk_shift, tmp, s_ref):
                 for m in range(r):
                     vec[base + m] = tmp[m]
         trk[win, TK_X0] += trk[win, TK_SHIFT_SPANS] * trk[win, TK_SPAN]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _dot(x, y):
+    acc = 0.0
+    for k in range(x.shape[0]):
+        acc += x[k] * y[k]
+    return acc
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _axpy(alpha, x, y):
+    """y += alpha x"""
+    for k in range(x.shape[0]):
+        y[k] += alpha * x[k]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _solve_in_place(mat, rhs, n, ncol):
+    """Gaussian elimination with partial pivoting on the leading n × n block of ``mat`` for the
+    ``ncol`` right-hand-side columns of ``rhs`` (n, ≥ ncol); the solution replaces ``rhs``."""
+    for k in range(n):
+        p = k
+        best = abs(mat[k, k])
+        for i in range(k + 1, n):
+            if abs(mat[i, k]) > best:
+                best = abs(mat[i, k])
+                p = i
+        if p != k:
+            for j in range(k, n):
+                tmp = mat[k, j]
+                mat[k, j] = mat[p, j]
+                mat[p, j] = tmp
+            for j in range(ncol):
+                tmp = rhs[k, j]
+                rhs[k, j] = rhs[p, j]
+                rhs[p, j] = tmp
+        piv = mat[k, k]
+        for i in range(k + 1, n):
+            f = mat[i, k] / piv
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    mat[i, j] -= f * mat[k, j]
+                for j in range(ncol):
+                    rhs[i, j] -= f * rhs[k, j]
+    for i in range(n - 1, -1, -1):
+        for j in range(ncol):
+            acc = rhs[i, j]
+            for m in range(i + 1, n):
+                acc -= mat[i, m] * rhs[m, j]
+            rhs[i, j] = acc / mat[i, i]
+
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab, tw, fw):
+    """The implicit creep-damping treatment on the flexible track with the rails' rates in the
+    creepages: a ← (M + Δt Jᵀ K C J)⁻¹ M a over the wheelsets and the rails' modes together.
+
+    C is each wheelset's creep damping block (``contact_loads``; local DOFs wheelset x, y, z, roll,
+    yaw and the rail head's lateral y + h φ and vertical z under each wheel), J maps the global rates
+    to those local rates (the wheelset's own DOFs; for the rails the mode shapes at the wheel,
+    Σ φ_m(x) η̇_m), M the masses (1 for the mass-normalised modes), K = κ on the rows of each kind:
+    ``kdt`` = κΔt on the wheelset's, ``kdt_rail`` on the rails'. The wheels of one car load the same
+    window's modes, so their rail coordinates are coupled through the rail's point and transfer
+    mobilities R_kl = Σ_m φ_m(x_k) φ_m(x_l) (+ h² over the roll modes for the head's lateral motion).
+    With x the filtered local accelerations, (I + Δt K J M⁻¹ Jᵀ C) x = J a: the wheelset DOFs are
+    eliminated per wheelset (5 × 5), the rails' 4 coordinates of every wheelset are solved per window
+    (4 n × 4 n for its n wheelsets), and the modes take a − Δt Jᵀ K C x. It is the linearly implicit
+    (Rosenbrock–Euler) correction of ``creep_filter`` on the lumped rails, whose point mobility is
+    1/m; a steady state (a = 0) is unchanged.
+
+    Three things this needs, each measured on the 1-car yard run against the explicit step of
+    1–2 µs (docs/track.md):
+    - the transfer mobilities: 1–2 % of the point mobility laterally and up to 7 % vertically between
+      wheelsets 2.5 m apart, but without them Q/P is 0.96 at 25 km/h where the explicit step gives 0.63;
+    - C the secant of the saturated creep law (``contact_loads``), not its tangent: where a rail head
+      of 5 kg slides, the tangent vanishes along the force and the saturated force, explicit on that
+      mass, sustains a slip of μ N Δt / m ≈ 0.25 m/s (at 15 km/h a 25 kN offset in one wheel's Q for
+      20 m of line);
+    - κ = 2 on the rails' rows (``RAIL_CREEP_KAPPA``).
+    The vertical load's torsion arm on the rail (e Fz about the torsion axis) is left out of J: it
+    changes the step's stability margin, not the accelerations of a steady state.
+
+    ``fw``: the work arrays of :func:`flexible_creep_work`.
+    """
+    shp, rmob, wmat, wrhs, emat, evec, brl, big, brhs, wlist = fw
+    r = int(trk[0, TK_MODES])
+    head = trk[0, TK_HEAD]
+    m_lat0 = int(trk[0, TK_BLOCK])
+    m_vert0 = int(trk[0, TK_BLOCK + 1])
+    m_roll0 = int(trk[0, TK_BLOCK + 2])
+    m_end = int(trk[0, TK_BLOCK + 3])
+    for win in range(trk.shape[0]):
+        bl = int(trk[win, TK_OFFSET])
+        br = bl + r
+        n = 0
+        for w in range(ws.shape[0]):
+            if int(ws[w, W_CAR]) != win:
+                continue
+            i, f = _shape_index(trk, tw[2 * w, TW_X])
+            g = 1.0 - f
+            row = shp[n, 0:r]
+            ta = trk_tab[i, 0:r]
+            tb = trk_tab[i + 1, 0:r]
+            for m in range(row.shape[0]):
+                row[m] = ta[m] * g + tb[m] * f
+            wlist[n] = w
+            n += 1
+        if n == 0:
+            continue
+        # mobilities between the window's wheel positions (both rails share the window's modes); the
+        # sums run over slices, which numba indexes without the wrap-around check, so they vectorise
+        for k in range(n):
+            for j in range(k, n):
+                sy = _dot(shp[k, m_lat0:m_vert0], shp[j, m_lat0:m_vert0])
+                sz = _dot(shp[k, m_vert0:m_roll0], shp[j, m_vert0:m_roll0])
+                sr = _dot(shp[k, m_roll0:m_end], shp[j, m_roll0:m_end])
+                rmob[0, k, j] = sy + head * head * sr
+                rmob[0, j, k] = rmob[0, k, j]
+                rmob[1, k, j] = sz
+                rmob[1, j, k] = sz
+        for k in range(n):
+            w = wlist[k]
+            # the rails' local accelerations J a under this wheelset: left y, z, right y, z
+            brl[k, 0] = (_dot(shp[k, m_lat0:m_vert0], a[bl + m_lat0:bl + m_vert0])
+                         + head * _dot(shp[k, m_roll0:m_end], a[bl + m_roll0:bl + m_end]))
+            brl[k, 1] = _dot(shp[k, m_vert0:m_roll0], a[bl + m_vert0:bl + m_roll0])
+            brl[k, 2] = (_dot(shp[k, m_lat0:m_vert0], a[br + m_lat0:br + m_vert0])
+                         + head * _dot(shp[k, m_roll0:m_end], a[br + m_roll0:br + m_end]))
+            brl[k, 3] = _dot(shp[k, m_vert0:m_roll0], a[br + m_vert0:br + m_roll0])
+            # wheelset block: (I + kdt D C_ww) [p | Q] = [b_w | kdt D C_wr], D = M_w⁻¹
+            rhs = wrhs[k]
+            for i in range(5):
+                km = kdt / cmass[w, i]
+                for j in range(5):
+                    wmat[i, j] = km * cdamp[w, i, j]
+                wmat[i, i] += 1.0
+                rhs[i, 0] = a[cidx[w, i]]
+                for j in range(4):
+                    rhs[i, 1 + j] = km * cdamp[w, i, 5 + j]
+            _solve_in_place(wmat, rhs, 5, 5)
+            # E = C_rr − C_rw Q and e = C_rw p
+            for i in range(4):
+                e = 0.0
+                for m in range(5):
+                    e += cdamp[w, 5 + i, m] * rhs[m, 0]
+                evec[k, i] = e
+                for j in range(4):
+                    acc = cdamp[w, 5 + i, 5 + j]
+                    for m in range(5):
+                        acc -= cdamp[w, 5 + i, m] * rhs[m, 1 + j]
+                    emat[k, i, j] = acc
+        # the rails' coordinates of the window: (I + kdt R E) x_r = b_r − kdt R e, with R_(k,i),(l,i)
+        # = the mobility of coordinate i's direction between wheelsets k and l (same rail, same
+        # direction; the rails and the directions are not coupled by the modes)
+        nr = 4 * n
+        for k in range(n):
+            for i in range(4):
+                ri = 4 * k + i
+                d = i % 2
+                acc = brl[k, i]
+                for j in range(n):
+                    acc -= kdt_rail * rmob[d, k, j] * evec[j, i]
+                brhs[ri, 0] = acc
+                for j in range(n):
+                    rkj = kdt_rail * rmob[d, k, j]
+                    for c in range(4):
+                        big[ri, 4 * j + c] = rkj * emat[j, i, c]
+                big[ri, ri] += 1.0
+        _solve_in_place(big, brhs, nr, 1)
+        # back: the wheelsets' x_w = p − Q x_r; the modes a − kdt Jᵀ z with z = C_rw x_w + C_rr x_r
+        for k in range(n):
+            w = wlist[k]
+            rhs = wrhs[k]
+            for i in range(5):
+                acc = rhs[i, 0]
+                for j in range(4):
+                    acc -= rhs[i, 1 + j] * brhs[4 * k + j, 0]
+                a[cidx[w, i]] = acc
+            for i in range(4):
+                z = 0.0
+                for m in range(5):
+                    z += cdamp[w, 5 + i, m] * a[cidx[w, m]]
+                for j in range(4):
+                    z += cdamp[w, 5 + i, 5 + j] * brhs[4 * k + j, 0]
+                evec[k, i] = kdt_rail * z  # reused: the correction's local loads
+        for k in range(n):
+            _axpy(-evec[k, 0], shp[k, m_lat0:m_vert0], a[bl + m_lat0:bl + m_vert0])
+            _axpy(-head * evec[k, 0], shp[k, m_roll0:m_end], a[bl + m_roll0:bl + m_end])
+            _axpy(-evec[k, 1], shp[k, m_vert0:m_roll0], a[bl + m_vert0:bl + m_roll0])
+            _axpy(-evec[k, 2], shp[k, m_lat0:m_vert0], a[br + m_lat0:br + m_vert0])
+            _axpy(-head * evec[k, 2], shp[k, m_roll0:m_end], a[br + m_roll0:br + m_end])
+            _axpy(-evec[k, 3], shp[k, m_vert0:m_roll0], a[br + m_vert0:br + m_roll0])
+
+
+@njit(cache=True)
+def flexible_creep_work(ws, trk):
+    """Work arrays of :func:`flexible_creep_filter` for the wheelsets ``ws`` on the windows ``trk``."""
+    r = max(1, int(trk[0, TK_MODES]))
+    nmax = 1
+    if trk[0, TK_ON] > 0.5:
+        for win in range(trk.shape[0]):
+            c = 0
+            for w in range(ws.shape[0]):
+                if int(ws[w, W_CAR]) == win:
+                    c += 1
+            nmax = max(nmax, c)
+    return (np.zeros((nmax, r)), np.zeros((2, nmax, nmax)), np.zeros((5, 5)), np.zeros((nmax, 5, 5)),
+            np.zeros((nmax, 4, 4)), np.zeros((nmax, 4)), np.zeros((nmax, 4)), np.zeros((4 * nmax, 4 * nmax)),
+            np.zeros((4 * nmax, 1)), np.zeros(nmax, np.int64))
