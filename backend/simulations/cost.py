@@ -51,13 +51,14 @@ FLEXIBLE_STEP_S = 7.0e-5
 #: time and `benchmarks/dynamics.py --track lumped flexible`; docs/track.md, "Cost"), rounded up.
 FLEXIBLE_COST_FACTOR = 2.0
 #: With the rails' velocities in the creepages the flexible track's explicit step is bounded by their
-#: creep damping, ≈ proportional to speed: 8.9e-7 s at 10 km/h (engine.rail_creep_rate) [s per km/h]
-#: (a scenario forcing ``creep_damping = "explicit"``).
-RAIL_CREEP_STEP_S_PER_KMH = 8.9e-8
+#: creep damping, ≈ proportional to speed: 8.7e-7 s at 10 km/h (engine.rail_creep_rate, on the secant
+#: creep block) [s per km/h] (a scenario forcing ``creep_damping = "explicit"``).
+RAIL_CREEP_STEP_S_PER_KMH = 8.7e-8
 #: The implicit creep treatment of the rails' rates (kernel.flexible_creep_filter) takes the flexible
-#: step; its cost per step over the flexible track's without the rails' rates: 1.7 (1 car, yard
-#: example at 25 km/h, docs/track.md), rounded up.
-RAIL_RATES_COST_FACTOR = 2.0
+#: step; its cost per step over the flexible track's without the rails' rates: 2.2 for 1 car and 2.0
+#: for 6 (yard example at 25 km/h, `benchmarks/dynamics.py --track flexible flexible-rates-out`,
+#: docs/track.md), rounded up.
+RAIL_RATES_COST_FACTOR = 2.5
 #: Most cases of one sweep (speeds × states × seeds).
 MAX_SWEEP_CASES = 400
 #: Most mileage steps of one forecast: ``to_km / step_km`` (the depth step control may split a

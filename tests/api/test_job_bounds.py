@@ -129,7 +129,7 @@ def test_a_flexible_track_run_with_the_rails_velocities_is_estimated_at_its_own_
     treatment it steps at ≈ 8e-7 s at 10 km/h (their creep damping, docs/track.md) and costs 2 times
     the lumped track per step, so the whole yard line at 10 km/h, 1 car, ≈ 8e7 steps, ≈ 1 900 CPU s,
     is over a 600 s budget; with the implicit treatment ("auto" takes it) it steps at the flexible
-    track's 7e-5 s at 2 × 2 times the lumped cost, ≈ 1e6 steps, ≈ 45 CPU s, and is accepted, as is the
+    track's 7e-5 s at 2 × 2.5 times the lumped cost, ≈ 1e6 steps, ≈ 55 CPU s, and is accepted, as is the
     same run on the lumped track (≈ 3e5 steps, ≈ 6 CPU s)."""
     client, keys, _ = keyed
     lumped = _scenario(speed={"constant_kmh": 10.0})

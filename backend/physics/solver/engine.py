@@ -307,9 +307,10 @@ def rail_point_mobility(model: TrainModel, s_ref: float) -> np.ndarray:
 
 def rail_creep_rate(model: TrainModel, contact: ContactSetup, line: LineSamples, q: np.ndarray, s_ref: float,
                     v: float) -> float:
-    """λ = max c G [1/s] over the leading car's wheels at state q: the creep damping c = ∂F/∂v of
-    the rail's own rate in the creepage (f/v, Kalker) on the effective mass 1/G of the wheel's
-    contact point on its flexible rail (:func:`rail_point_mobility`)."""
+    """λ = max c G [1/s] over the leading car's wheels at state q: the creep damping c of the rail's
+    own rate in the creepage (f/v, Kalker; the diagonal of the creep block, on this track the
+    saturated law's secant: at most 2 % above its tangent on the yard) on the effective mass 1/G of
+    the wheel's contact point on its flexible rail (:func:`rail_point_mobility`)."""
     mob = rail_point_mobility(model, s_ref)
     _, rec = accelerations(model, contact, line, q, np.zeros_like(q), s_ref, v, record=True)
     lam = 0.0

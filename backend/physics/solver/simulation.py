@@ -57,7 +57,7 @@ DYNAMICS_MODEL_HISTORY = {
        "(the flexible track)",
     6: "the flexible track takes the rails' velocities in the creepages unless the scenario leaves them out, "
        "with their creep damping treated implicitly together with the rails' modes (kernel.flexible_creep_filter) "
-       "at the flexible track's own step",
+       "at the flexible track's own step (stored scenarios: migration 0013 turns their written-out false into unset)",
 }
 _CONTACT_CACHE: OrderedDict[str, tuple[ContactSetup, np.ndarray]] = OrderedDict()
 _PROFILE_CACHE: dict[str, Any] = {}
@@ -542,7 +542,7 @@ def simulate(
         raise TimeStepError(f"{field}: the step {dt:.3g} s is below the {floor:g} s minimum (the stability "
                             f"bound with {creep_damping} creep damping at {v_min * 3.6:.1f} km/h is "
                             f"{stab['time_step_bound_s']:.3g} s: {_stiffest(stab)}); use solver.creep_damping = "
-                            "'auto' or 'implicit'" + (", or leave solver.rail_velocity_in_creepage off"
+                            "'auto' or 'implicit'" + (", or set solver.rail_velocity_in_creepage = false"
                                                       if scenario.solver.rail_velocity_in_creepage else ""))
     t_max = max_simulated_time_s or scenario.solver.max_simulated_time_s
     duration = (s_ref_stop - s_ref_start) / float(sp[:, 1].min()) * 1.02 + 0.01

@@ -9,7 +9,7 @@ from __future__ import annotations
 FLEXIBLE_WITHOUT_RAIL_VELOCITY = (
     "flexible track without the rails' velocities in the creepages: the creep forces do not damp the rail head "
     "against the wheel; on the yard example the wheel loads chatter at 5-20 km/h (at 10 km/h over 90-150 m P 0-207 kN "
-    "and H 117 kN against 45-82 kN and 36 kN with them); set solver.rail_velocity_in_creepage = true or leave it unset (the "
+    "and H 117 kN against 45-82 kN and 35 kN with them); set solver.rail_velocity_in_creepage = true or leave it unset (the "
     "flexible track's default, docs/track.md)")
 
 

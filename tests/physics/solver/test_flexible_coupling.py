@@ -247,7 +247,7 @@ def test_rail_velocity_in_the_creepages_sets_the_flexible_step(monkeypatch):
                                                     explicit["rail_contact_omega_rad_s"]))
     assert "rail_creep_bound_s" not in implicit
     assert implicit["time_step_bound_s"] > 5e-5
-    model, contact, line, q0, s_ref, v, _ = _flexible_setup(monkeypatch, 10.0)
+    model, contact, line, q0, s_ref, v, _ = _flexible_setup(monkeypatch, 10.0, rail_velocity_in_creepage=False)
     without = engine.time_step_bound(model, contact, line, s_ref, v, q0=q0, creep_damping="implicit")
     assert "rail_creep_bound_s" not in without
     assert without["time_step_bound_s"] > 5e-5

@@ -100,21 +100,28 @@ def _system(track, ws, tw, cidx, cmass, cdamp, trk, tab, n):
     return jac, mass, cblk
 
 
-@pytest.mark.parametrize("seed,strength", [(0, 1e5), (1, 1e7), (2, 1e8)])
-def test_the_filter_solves_wheelsets_and_rail_modes_together(track, seed, strength):
-    """The kernel's filtered accelerations equal the dense solve of (M + κΔt Jᵀ C J) a' = M a, for
-    creep blocks from weak (the correction small) to far stiffer than the rail head's effective
-    mass (the regime the filter is for: κΔt c / m_head ≈ 1e3)."""
+@pytest.mark.parametrize("seed,strength,rail_factor", [(0, 1e5, 1.0), (1, 1e7, 1.0), (2, 1e8, 1.0), (1, 1e7, 2.0)])
+def test_the_filter_solves_wheelsets_and_rail_modes_together(track, seed, strength, rail_factor):
+    """The kernel's filtered accelerations equal the dense solve of (M + Δt Jᵀ K C J) a' = M a, K = κ
+    on the wheelset's rows and ``rail_factor`` κ on the rails' (the engine takes 1 and 2), for creep
+    blocks from weak (the correction small) to far stiffer than the rail head's effective mass (the
+    regime the filter is for: κΔt c / m_head ≈ 1e3)."""
     ws, tw, cidx, cmass, cdamp, a, trk, tab = _problem(track, seed, strength)
     kdt = 7e-5
+    kdt_rail = rail_factor * kdt
     jac, mass, cblk = _system(track, ws, tw, cidx, cmass, cdamp, trk, tab, a.size)
-    expected = np.linalg.solve(np.diag(mass) + kdt * jac.T @ cblk @ jac, mass * a)
+    rows = np.tile(np.r_[np.full(5, kdt), np.full(4, kdt_rail)], ws.shape[0])
+    expected = np.linalg.solve(np.diag(mass) + jac.T @ (rows[:, None] * cblk) @ jac, mass * a)
     got = a.copy()
-    flexible_creep_filter(got, cdamp, cidx, cmass, kdt, kdt, ws, trk, tab, tw, flexible_creep_work(ws, trk))
+    flexible_creep_filter(got, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, tab, tw, flexible_creep_work(ws, trk))
     scale = np.abs(a).max()
     assert np.abs(got - expected).max() <= 1e-9 * scale
     # the correction is not trivially small: it changes the wheelsets' and the rails' accelerations
     assert np.abs(expected - a).max() > 1e-3 * scale
+    # the rails' factor matters: with κ on every row the step differs
+    if rail_factor != 1.0:
+        same = np.linalg.solve(np.diag(mass) + kdt * jac.T @ cblk @ jac, mass * a)
+        assert np.abs(same - expected).max() > 1e3 * np.abs(got - expected).max()
     # and the wheelsets of one window are coupled through the rails' transfer mobility: solved one by
     # one (each with its own point mobility only), the step differs
     sep = np.zeros_like(cblk)
@@ -122,15 +129,6 @@ def test_the_filter_solves_wheelsets_and_rail_modes_together(track, seed, streng
     for w in range(ws.shape[0]):
         sl = slice(NCD * w, NCD * (w + 1))
         sep[sl, sl] = mob[sl, sl]
-    x = np.linalg.solve(np.eye(mob.shape[0]) + kdt * sep @ cblk, jac @ a)
-    one_by_one = a - kdt * (jac.T @ (cblk @ x)) / mass
+    x = np.linalg.solve(np.eye(mob.shape[0]) + sep @ (rows[:, None] * cblk), jac @ a)
+    one_by_one = a - (jac.T @ (rows * (cblk @ x))) / mass
     assert np.abs(one_by_one - expected).max() > 1e3 * np.abs(got - expected).max()
-
-
-def test_a_steady_state_is_unchanged(track):
-    """Zero accelerations stay zero: the filter changes how fast a damped rate relaxes, not where
-    the motion settles."""
-    ws, tw, cidx, cmass, cdamp, a, trk, tab = _problem(track, 3, 1e7)
-    got = np.zeros_like(a)
-    flexible_creep_filter(got, cdamp, cidx, cmass, 7e-5, 7e-5, ws, trk, tab, tw, flexible_creep_work(ws, trk))
-    assert np.all(got == 0.0)

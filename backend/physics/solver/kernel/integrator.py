@@ -86,7 +86,7 @@ def creep_filter(a, cdamp, cidx, cmass, kdt, mat, vec, nsol):
             if i < ncol:
                 mat[i, i] += 1.0
             vec[i, 0] = a[gi] if gi >= 0 else 0.0
-        _solve_in_place(mat, vec, nsol, 1)  # the columns from nsol on are not read
+        _solve_in_place(mat, vec, nsol)  # the columns from nsol on are not read
         for i in range(nsol, NCD):  # rails: x_r = a_r − A_rw x_w
             if cidx[w, i] < 0:
                 continue

@@ -190,9 +190,12 @@ def _axpy(alpha, x, y):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _solve_in_place(mat, rhs, n, ncol):
+def _solve_in_place(mat, rhs, n):
     """Gaussian elimination with partial pivoting on the leading n × n block of ``mat`` for the
-    ``ncol`` right-hand-side columns of ``rhs`` (n, ≥ ncol); the solution replaces ``rhs``."""
+    right-hand-side columns of ``rhs`` (≥ n rows); the solution replaces ``rhs``. (The sizes are
+    read from the arrays, not passed as constants: numba compiles a function once per literal
+    argument value.)"""
+    ncol = rhs.shape[1]
     for k in range(n):
         p = k
         best = abs(mat[k, k])
@@ -247,7 +250,7 @@ def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab
     Three things this needs, each measured on the 1-car yard run against the explicit step of
     1–2 µs (docs/track.md):
     - the transfer mobilities: 1–2 % of the point mobility laterally and up to 7 % vertically between
-      wheelsets 2.5 m apart, but without them Q/P is 0.96 at 25 km/h where the explicit step gives 0.63;
+      wheelsets 2.5 m apart, but without them Q/P is 1.70 at 15 km/h where the explicit step gives 0.61;
     - C the secant of the saturated creep law (``contact_loads``), not its tangent: where a rail head
       of 5 kg slides, the tangent vanishes along the force and the saturated force, explicit on that
       mass, sustains a slip of μ N Δt / m ≈ 0.25 m/s (at 15 km/h a 25 kN offset in one wheel's Q for
@@ -313,7 +316,7 @@ def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab
                 rhs[i, 0] = a[cidx[w, i]]
                 for j in range(4):
                     rhs[i, 1 + j] = km * cdamp[w, i, 5 + j]
-            _solve_in_place(wmat, rhs, 5, 5)
+            _solve_in_place(wmat, rhs, wmat.shape[0])
             # E = C_rr − C_rw Q and e = C_rw p
             for i in range(4):
                 e = 0.0
@@ -342,7 +345,7 @@ def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab
                     for c in range(4):
                         big[ri, 4 * j + c] = rkj * emat[j, i, c]
                 big[ri, ri] += 1.0
-        _solve_in_place(big, brhs, nr, 1)
+        _solve_in_place(big, brhs, nr)
         # back: the wheelsets' x_w = p − Q x_r; the modes a − kdt Jᵀ z with z = C_rw x_w + C_rr x_r
         for k in range(n):
             w = wlist[k]
@@ -373,6 +376,9 @@ def flexible_creep_work(ws, trk):
     """Work arrays of :func:`flexible_creep_filter` for the wheelsets ``ws`` on the windows ``trk``."""
     r = max(1, int(trk[0, TK_MODES]))
     nmax = 1
+    for w in range(ws.shape[0]):
+        if trk[0, TK_ON] > 0.5 and int(ws[w, W_CAR]) >= trk.shape[0]:
+            raise ValueError("flexible track: a wheelset's car has no rail window")
     if trk[0, TK_ON] > 0.5:
         for win in range(trk.shape[0]):
             c = 0
