@@ -113,14 +113,23 @@ def _sub(code: str, *args: str, env: dict | None = None) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+#: --track names: the track models, and the flexible track without the rails' rates in the creepages
+#: (their default there; the comparison with the step before the implicit treatment of those rates)
+TRACK_CHOICES = {"lumped": ("lumped", None), "flexible": ("flexible", None),
+                 "flexible-rates-out": ("flexible", False)}
+
+
 def real_time_factor(cars: int, track: str = "lumped") -> dict:
     from backend.physics.scenario import load_scenario
     from backend.physics.solver.simulation import simulate
 
     sc = load_scenario(EXAMPLE)
+    model, rates = TRACK_CHOICES[track]
+    if rates is not None:
+        sc.solver.rail_velocity_in_creepage = rates
     _warm()
     t = time.perf_counter()
-    res = simulate(sc, cars=cars, speed_kmh=25.0, track=track)
+    res = simulate(sc, cars=cars, speed_kmh=25.0, track=model)
     total = time.perf_counter() - t
     s = res.summary
     modes = res.model.track.modes if res.model.track.on else 0
@@ -282,7 +291,10 @@ def yard_matrix(tracks: list[str], cars_list: tuple[int, ...] = (1, 6), rail_vel
     for cars in cars_list:
         for v in speeds:
             for track in tracks:
-                r = simulate(sc, cars=cars, speed_kmh=v, track=track)
+                name, rates = TRACK_CHOICES[track]
+                run_sc = sc if rates is None else sc.model_copy(
+                    update={"solver": sc.solver.model_copy(update={"rail_velocity_in_creepage": rates})})
+                r = simulate(run_sc, cars=cars, speed_kmh=v, track=name)
                 ch, sm = r.channels, r.summary
                 t = np.asarray(ch["time"])
                 i0 = min(t.size - 1, int(np.searchsorted(t, t[0] + 0.2)))
@@ -310,8 +322,9 @@ def yard_matrix(tracks: list[str], cars_list: tuple[int, ...] = (1, 6), rail_vel
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="skip the 6-car run")
-    ap.add_argument("--track", nargs="+", choices=("lumped", "flexible"), default=["lumped", "flexible"],
-                    help="track models to time (default both)")
+    ap.add_argument("--track", nargs="+", choices=tuple(TRACK_CHOICES), default=["lumped", "flexible"],
+                    help="track models to time (default lumped and flexible; flexible-rates-out: the flexible "
+                         "track without the rails' rates in the creepages)")
     ap.add_argument("--yard-matrix", action="store_true",
                     help="run the yard example for 1 and 6 cars at 5-25 km/h and print the key results")
     ap.add_argument("--rail-velocity", action="store_true", default=None,
@@ -345,7 +358,8 @@ def main() -> None:
           f"{jit['rhs_s'] / interp['rhs_s']:.2e} (speed-up {interp['rhs_s'] / jit['rhs_s']:.0f}x)")
     ref = statistics.median(reference_us())
     print(f"reference kernel (perf guard's): {ref:.3f} µs per unit")
-    targets = {("lumped", 1): 0.01, ("lumped", 6): 0.06, ("flexible", 1): 0.05, ("flexible", 6): 0.3}
+    targets = {("lumped", 1): 0.01, ("lumped", 6): 0.06, ("flexible", 1): 0.05, ("flexible", 6): 0.3,
+               ("flexible-rates-out", 1): 0.05, ("flexible-rates-out", 6): 0.3}
     for track in args.track:
         for cars in (1,) if args.quick else (1, 6):
             r = real_time_factor(cars, track)
