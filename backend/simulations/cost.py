@@ -173,13 +173,15 @@ def run_estimate(scenario: Scenario, extent: tuple[float, float], *, cars: int, 
                     f"simulated, over the {MAX_SIMULATED_TIME_S:g} s limit; raise the speed, shorten the run "
                     f"({prefix}line.start_chainage_m / end_chainage_m) or set {prefix}solver.max_simulated_time_s")
     flexible = scenario.track.model == "flexible"
-    rail_rates = sol.rail_rates(scenario.track.model)
+    rail_rates = flexible and sol.rail_rates(scenario.track.model)
+    # the implicit treatment of the rails' rates ("auto" takes it): the flexible step, at its cost
+    implicit_rates = rail_rates and sol.creep_damping != "explicit"
     if sol.time_step_s is not None:
         dt = sol.time_step_s
-    elif flexible and rail_rates and sol.creep_damping == "explicit":
+    elif implicit_rates:
+        dt = FLEXIBLE_STEP_S
+    elif rail_rates:
         dt = min(FLEXIBLE_STEP_S, 0.9 * RAIL_CREEP_STEP_S_PER_KMH * v_kmh)
-    elif flexible and rail_rates:
-        dt = FLEXIBLE_STEP_S  # the implicit treatment of the rails' rates ("auto" takes it)
     elif sol.creep_damping == "explicit":
         dt = min(FLEXIBLE_STEP_S if flexible else DEFAULT_STEP_S, 0.9 * EXPLICIT_STEP_S_PER_KMH * v_kmh)
     elif flexible:
@@ -202,10 +204,7 @@ def run_estimate(scenario: Scenario, extent: tuple[float, float], *, cars: int, 
                     f"channels {scenario.channels} would take {size / 2**30:.1f} GiB, over the "
                     f"{MAX_RECORD_BYTES / 2**30:g} GiB limit; lower the record rate, shorten the run or drop the "
                     "'contact_points' / 'state' channels")
-    factor = 1.0
-    if flexible:
-        factor = FLEXIBLE_COST_FACTOR * (RAIL_RATES_COST_FACTOR if rail_rates and sol.creep_damping != "explicit"
-                                         else 1.0)
+    factor = (FLEXIBLE_COST_FACTOR if flexible else 1.0) * (RAIL_RATES_COST_FACTOR if implicit_rates else 1.0)
     cpu = steps * cars * STEP_CPU_S_PER_CAR * factor + RUN_SETUP_CPU_S
     return Estimate(cpu, f"{steps:,} steps of {dt:.3g} s × {cars} car(s)" + (" on the flexible track" if flexible else ""))
 

@@ -1,13 +1,13 @@
 """What the compiled kernels of the time loop share: the fast-math flags, borrowed array
-references, and the column layouts of their per-evaluation work arrays (frame cache, contact
-point buffer, creep damping block)."""
+references, the column layouts of their per-evaluation work arrays (frame cache, contact
+point buffer, creep damping block), and the small dense solve of the creep treatments."""
 
 from __future__ import annotations
 
 from typing import Literal
 
 from numba import config as _numba_config
-from numba import types
+from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
@@ -122,3 +122,42 @@ CD_ROWS = 7  # work rows: gx, gy, gs, hx, hy, hs, quasi-static-spin projection
 #: 0.5 and −1: with κ = 1 that limit is an undamped period-2 oscillation. With κ = 2 they are 0.64
 #: and −0.39 (z² − z/4 − 1/4 = 0). The wheelset's own coordinates keep the engine's κ.
 RAIL_CREEP_KAPPA = 2.0
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def solve_in_place(mat, rhs, n):
+    """Gaussian elimination with partial pivoting on the leading n × n block of ``mat`` for the
+    right-hand-side columns of ``rhs`` (≥ n rows); the solution replaces ``rhs``. (The sizes are
+    read from the arrays, not passed as constants: numba compiles a function once per literal
+    argument value.)"""
+    ncol = rhs.shape[1]
+    for k in range(n):
+        p = k
+        best = abs(mat[k, k])
+        for i in range(k + 1, n):
+            if abs(mat[i, k]) > best:
+                best = abs(mat[i, k])
+                p = i
+        if p != k:
+            for j in range(k, n):
+                tmp = mat[k, j]
+                mat[k, j] = mat[p, j]
+                mat[p, j] = tmp
+            for j in range(ncol):
+                tmp = rhs[k, j]
+                rhs[k, j] = rhs[p, j]
+                rhs[p, j] = tmp
+        piv = mat[k, k]
+        for i in range(k + 1, n):
+            f = mat[i, k] / piv
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    mat[i, j] -= f * mat[k, j]
+                for j in range(ncol):
+                    rhs[i, j] -= f * rhs[k, j]
+    for i in range(n - 1, -1, -1):
+        for j in range(ncol):
+            acc = rhs[i, j]
+            for m in range(i + 1, n):
+                acc -= mat[i, m] * rhs[m, j]
+            rhs[i, j] = acc / mat[i, i]

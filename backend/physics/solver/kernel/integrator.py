@@ -29,10 +29,11 @@ from .common import (
     NFRAME,
     RAIL_CREEP_KAPPA,
     borrowed,
+    solve_in_place,
 )
 from .frames import body_point_acceleration
 from .rhs import rhs
-from .track import _solve_in_place, flexible_creep_filter, flexible_creep_work, flexible_window_shift
+from .track import flexible_creep_filter, flexible_creep_work, flexible_window_shift
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -86,7 +87,7 @@ def creep_filter(a, cdamp, cidx, cmass, kdt, mat, vec, nsol):
             if i < ncol:
                 mat[i, i] += 1.0
             vec[i, 0] = a[gi] if gi >= 0 else 0.0
-        _solve_in_place(mat, vec, nsol)  # the columns from nsol on are not read
+        solve_in_place(mat, vec, nsol)  # the columns from nsol on are not read
         for i in range(nsol, NCD):  # rails: x_r = a_r − A_rw x_w
             if cidx[w, i] < 0:
                 continue

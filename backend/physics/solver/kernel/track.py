@@ -36,6 +36,7 @@ from ..layout import (
 from .common import (
     FASTMATH,
     SECTION_INLINE,
+    solve_in_place,
 )
 
 
@@ -190,46 +191,6 @@ def _axpy(alpha, x, y):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _solve_in_place(mat, rhs, n):
-    """Gaussian elimination with partial pivoting on the leading n × n block of ``mat`` for the
-    right-hand-side columns of ``rhs`` (≥ n rows); the solution replaces ``rhs``. (The sizes are
-    read from the arrays, not passed as constants: numba compiles a function once per literal
-    argument value.)"""
-    ncol = rhs.shape[1]
-    for k in range(n):
-        p = k
-        best = abs(mat[k, k])
-        for i in range(k + 1, n):
-            if abs(mat[i, k]) > best:
-                best = abs(mat[i, k])
-                p = i
-        if p != k:
-            for j in range(k, n):
-                tmp = mat[k, j]
-                mat[k, j] = mat[p, j]
-                mat[p, j] = tmp
-            for j in range(ncol):
-                tmp = rhs[k, j]
-                rhs[k, j] = rhs[p, j]
-                rhs[p, j] = tmp
-        piv = mat[k, k]
-        for i in range(k + 1, n):
-            f = mat[i, k] / piv
-            if f != 0.0:
-                for j in range(k + 1, n):
-                    mat[i, j] -= f * mat[k, j]
-                for j in range(ncol):
-                    rhs[i, j] -= f * rhs[k, j]
-    for i in range(n - 1, -1, -1):
-        for j in range(ncol):
-            acc = rhs[i, j]
-            for m in range(i + 1, n):
-                acc -= mat[i, m] * rhs[m, j]
-            rhs[i, j] = acc / mat[i, i]
-
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab, tw, fw):
     """The implicit creep-damping treatment on the flexible track with the rails' rates in the
     creepages: a ← (M + Δt Jᵀ K C J)⁻¹ M a over the wheelsets and the rails' modes together.
@@ -316,7 +277,7 @@ def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab
                 rhs[i, 0] = a[cidx[w, i]]
                 for j in range(4):
                     rhs[i, 1 + j] = km * cdamp[w, i, 5 + j]
-            _solve_in_place(wmat, rhs, wmat.shape[0])
+            solve_in_place(wmat, rhs, wmat.shape[0])
             # E = C_rr − C_rw Q and e = C_rw p
             for i in range(4):
                 e = 0.0
@@ -345,7 +306,7 @@ def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab
                     for c in range(4):
                         big[ri, 4 * j + c] = rkj * emat[j, i, c]
                 big[ri, ri] += 1.0
-        _solve_in_place(big, brhs, nr)
+        solve_in_place(big, brhs, nr)
         # back: the wheelsets' x_w = p − Q x_r; the modes a − kdt Jᵀ z with z = C_rw x_w + C_rr x_r
         for k in range(n):
             w = wlist[k]
