@@ -27,12 +27,13 @@ def zhai_step(q, qd, a, a_prev, dt, first):
 
 
 def zhai_step_matrix(jq: np.ndarray, jv: np.ndarray, dt: float) -> np.ndarray:
-    """One-step map of (q_n, v_n, a_{n−1}) for the linear system a = J_q q + J_v v."""
+    """One-step map of (q_n, v_n, a_{n−1}) for the linear system a = J_q q + J_v v (ψ = φ = ½: the
+    position takes (½ + ψ) Ẍ_n Δt² = Ẍ_n Δt², the velocity (1 + φ) Ẍ_n Δt = 1.5 Ẍ_n Δt)."""
     n = jq.shape[0]
     eye = np.eye(n)
     m = np.zeros((3 * n, 3 * n))
-    m[:n, :n] = eye + 1.5 * dt * dt * jq
-    m[:n, n:2 * n] = dt * eye + 1.5 * dt * dt * jv
+    m[:n, :n] = eye + dt * dt * jq
+    m[:n, n:2 * n] = dt * eye + dt * dt * jv
     m[:n, 2 * n:] = -0.5 * dt * dt * eye
     m[n:2 * n, :n] = 1.5 * dt * jq
     m[n:2 * n, n:2 * n] = eye + 1.5 * dt * jv
