@@ -54,9 +54,16 @@ FLEXIBLE_COST_FACTOR = 2.0
 #: creep damping, ≈ proportional to speed: 8.7e-7 s at 10 km/h (engine.rail_creep_rate, on the secant
 #: creep block) [s per km/h] (a scenario forcing ``creep_damping = "explicit"``).
 RAIL_CREEP_STEP_S_PER_KMH = 8.7e-8
-#: The implicit creep treatment of the rails' rates (kernel.flexible_creep_filter) takes the flexible
-#: step; its cost per step over the flexible track's without the rails' rates: 2.2 for 1 car and 2.0
-#: for 6 (yard example at 25 km/h, `benchmarks/dynamics.py --track flexible flexible-rates-out`,
+#: The implicit treatment of the rails' rates (kernel.flexible_creep_filter, with the contact
+#: stiffness and the modes' damping) steps at its validated cap (simulation.FLEXIBLE_IMPLICIT_MAX_STEP)
+#: [s] ...
+FLEXIBLE_IMPLICIT_STEP_S = 1.4e-4
+#: ... except at low speed, where the wheelset's creep damping bounds it: 8.8e-5 s at 5 km/h starting
+#: in the R 65 m curve (9.7e-5 s bound), the cap from 10 km/h; taken as proportional to speed below
+#: 8 km/h [s per km/h]
+FLEXIBLE_IMPLICIT_STEP_S_PER_KMH = 1.75e-5
+#: Its cost per step over the flexible track's without the rails' rates: 1.8 for 1 car and 1.9 for 6
+#: (yard example at 25 km/h, `benchmarks/dynamics.py --track flexible flexible-rates-out`,
 #: docs/track.md), rounded up.
 RAIL_RATES_COST_FACTOR = 2.5
 #: Most cases of one sweep (speeds × states × seeds).
@@ -179,7 +186,7 @@ def run_estimate(scenario: Scenario, extent: tuple[float, float], *, cars: int, 
     if sol.time_step_s is not None:
         dt = sol.time_step_s
     elif implicit_rates:
-        dt = FLEXIBLE_STEP_S
+        dt = min(FLEXIBLE_IMPLICIT_STEP_S, FLEXIBLE_IMPLICIT_STEP_S_PER_KMH * v_kmh)
     elif rail_rates:
         dt = min(FLEXIBLE_STEP_S, 0.9 * RAIL_CREEP_STEP_S_PER_KMH * v_kmh)
     elif sol.creep_damping == "explicit":

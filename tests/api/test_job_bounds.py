@@ -180,10 +180,12 @@ def test_the_flexible_estimate_takes_the_explicit_step_auto_keeps_at_low_speed()
     the flexible track while the implicit one is not ``IMPLICIT_MIN_GAIN`` longer: where the creep
     damping bounds it (low speed) the step falls to 7e-5 / 1.4 = 5e-5 s, and the estimate counts those
     steps (at 25 km/h the rails' contact bound, 7e-5 s, holds). With them (the flexible track's
-    default) "auto" takes the implicit treatment at 7e-5 s at every speed, at ``RAIL_RATES_COST_FACTOR``
-    times the cost per step."""
+    default) "auto" takes the implicit treatment, which steps at its validated cap (1.4e-4 s) from
+    8 km/h and in proportion to the speed below (the wheelset's creep damping bounds it at low speed:
+    8.8e-5 s taken at 5 km/h), at ``RAIL_RATES_COST_FACTOR`` times the cost per step."""
     from backend.physics.scenario import scenario_from_dict
     from backend.simulations.cost import (
+        FLEXIBLE_IMPLICIT_STEP_S,
         FLEXIBLE_STEP_S,
         RAIL_RATES_COST_FACTOR,
         RUN_SETUP_CPU_S,
@@ -198,9 +200,11 @@ def test_the_flexible_estimate_takes_the_explicit_step_auto_keeps_at_low_speed()
     assert "of 5e-05 s" in slow.detail
     rates = scenario_from_dict({"line": {"name": "zhou2023-yard"}, "track": {"model": "flexible"},
                                 "speed": {"constant_kmh": 25.0}})
-    for v, without in ((25.0, fast), (6.0, slow)):
+    for v, without, step in ((25.0, fast, f"{FLEXIBLE_IMPLICIT_STEP_S:.3g}"), (5.0, None, "8.75e-05")):
         with_rates = run_estimate(rates, (0.0, 150.0), cars=1, speed_kmh=v)
-        assert f"of {FLEXIBLE_STEP_S:.3g} s" in with_rates.detail
+        assert f"of {step} s" in with_rates.detail
+        if without is None:
+            continue
         steps = float(with_rates.detail.split(" steps")[0].replace(",", ""))
         steps_without = float(without.detail.split(" steps")[0].replace(",", ""))
         assert (with_rates.cpu_s - RUN_SETUP_CPU_S) / steps == pytest.approx(

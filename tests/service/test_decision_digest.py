@@ -18,7 +18,7 @@ def test_the_digest_follows_the_dynamics_model_version(monkeypatch):
     scenario = {"line": {"name": "zhou2023-yard"}, "speed": {"constant_kmh": 10.0}}
     now = inputs_digest(scenario, _sweep())
     assert inputs_digest(scenario, _sweep()) == now  # same inputs, same digest
-    assert simulation.DYNAMICS_MODEL_VERSION == max(simulation.DYNAMICS_MODEL_HISTORY) == 6
+    assert simulation.DYNAMICS_MODEL_VERSION == max(simulation.DYNAMICS_MODEL_HISTORY) == 7
     monkeypatch.setattr(simulation, "DYNAMICS_MODEL_VERSION", 1)  # a decision made before the fix
     assert inputs_digest(scenario, _sweep()) != now
     assert inputs_digest({**scenario, "friction": {"left": 0.3}}, _sweep()) != now

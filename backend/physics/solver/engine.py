@@ -21,6 +21,8 @@ from backend.physics.vehicle.consist import TrainModel
 from . import kernel
 from . import layout as L
 from .kernel.checked import Workspace, check_state
+from .kernel.common import RAIL_CONTACT_BETA
+from .kernel.track import _contact_stiffness
 from .kernel.track import _shape_index as shape_index
 from .line_samples import LineSamples
 from .zhai import stability_bound
@@ -123,7 +125,7 @@ def accelerations(model: TrainModel, contact: ContactSetup, line: LineSamples, q
                w.cwork)
     if record:
         return acc, {"wheel": w.rec_wheel, "points": w.rec_pts, "lim": w.rec_lim, "coupler": w.rec_cpl,
-                     "status": w.status, "creep_damping": w.cdamp}
+                     "status": w.status, "creep_damping": w.cdamp, "contact_points": w.cbuf}
     return acc
 
 
@@ -272,17 +274,109 @@ def _wheelset_dofs(model: TrainModel, w: int) -> np.ndarray:
     return np.asarray(dofs)
 
 
+def contact_stiffness_matrix(model: TrainModel, contact: ContactSetup, line: LineSamples, q: np.ndarray,
+                             s_ref: float, v: float, dofs: np.ndarray) -> np.ndarray:
+    """M⁻¹ Jᵀ S J over the global DOFs ``dofs`` (the leading wheelset and its car's window modes) at
+    state q: S the tangent normal contact stiffness of every wheelset on that window
+    (:func:`kernel.track._contact_stiffness`, as ``flexible_creep_filter`` takes it), J its local
+    coordinates (the wheelset's DOFs where they are in ``dofs``; the rail heads' lateral
+    y + h φ and vertical z from the mode shapes at the wheel)."""
+    _, rec = accelerations(model, contact, line, q, np.zeros_like(q), s_ref, v, record=True)
+    cbuf = rec["contact_points"]
+    cidx, cmass = creep_dof_map(model)
+    trk, tab = model.track.trk, model.track.tab
+    head = trk[0, L.TK_HEAD]
+    r = model.track.modes
+    b = [int(trk[0, L.TK_BLOCK + d]) for d in range(4)]
+    pos = {int(d): i for i, d in enumerate(dofs)}
+    mass = np.ones(len(dofs))
+    out = np.zeros((len(dofs), len(dofs)))
+    for w in range(model.ws.shape[0]):
+        win = int(model.ws[w, L.W_CAR])
+        base = int(trk[win, L.TK_OFFSET])
+        if base not in pos:
+            continue
+        jac = np.zeros((kernel.NCD, len(dofs)))
+        for i in range(5):
+            if int(cidx[w, i]) in pos:
+                jac[i, pos[int(cidx[w, i])]] = 1.0
+                mass[pos[int(cidx[w, i])]] = cmass[w, i]
+        x = s_ref + model.body[int(model.ws[w, L.W_BODY]), L.B_OFFSET] - trk[win, L.TK_X0]
+        i, f = shape_index(trk, x)
+        sh = tab[i] * (1.0 - f) + tab[i + 1] * f
+        for side in range(2):
+            o = base + side * r
+            cols = [pos[o + m] for m in range(r)]
+            ry = 5 + 2 * side
+            jac[ry, cols[b[0]:b[1]]] = sh[b[0]:b[1]]
+            jac[ry, cols[b[2]:b[3]]] = head * sh[b[2]:b[3]]
+            jac[ry + 1, cols[b[1]:b[2]]] = sh[b[1]:b[2]]
+        s_loc = np.zeros((kernel.NCD, kernel.NCD))
+        _contact_stiffness(s_loc, cbuf, w, 1.0)
+        out += jac.T @ s_loc @ jac
+    return out / mass[:, None]
+
+
+def rail_modes_bound(model: TrainModel) -> float:
+    """The explicit step's bound on the flexible rails' own modes with their modal damping: each a
+    damped 1-DOF oscillator (ω_m², c_m of ``model.track.modal``), bounded below 2/ω_m by its damping (the top
+    vertical mode of the yard's window, 1179 Hz with ζ 0.11: 2.17 × 10⁻⁴ s against 2/ω 2.70 × 10⁻⁴ s).
+    The implicit treatment takes that damping implicitly (``flexible_creep_filter``'s W) and is
+    bounded by the undamped 2/ω_m instead."""
+    omega2, damp = model.track.modal[0], model.track.modal[1]
+    return min(stability_bound(np.array([[-w2]]), np.array([[-c]]))["time_step_bound_s"]
+               for w2, c in zip(omega2, damp, strict=True) if w2 > 0.0)
+
+
 def _flexible_contact_bound(model: TrainModel, contact: ContactSetup, line: LineSamples, q0: np.ndarray,
-                            s_ref: float, v: float) -> tuple[float, float]:
-    """(2/ω_max, ω_max) of the leading wheelset on the flexible rails' kept modes (undamped): the
-    wheel-on-rail contact mode, stiffer than the rails' own modes or the wheelset's alone."""
+                            s_ref: float, v: float, beta: float = 0.0, load_factor: float = 2.0) -> tuple[float, float]:
+    """(Δt bound, ω_max) of the leading wheelset on the flexible rails' kept modes (undamped): the
+    wheel-on-rail contact mode, stiffer than the rails' own modes or the wheelset's alone.
+
+    ``beta`` = 0: the explicit step, 2/ω_max (Zhai's ω Δt < 2), at the states' loads (the caller
+    scales it for higher loads). ``beta`` > 0: the step of ``kernel.flexible_creep_filter`` with the
+    contacts' normal stiffness S treated implicitly, whose modes step at the eigenvalues ω_eff² of
+    (I + β Δt² M⁻¹ S̃)⁻¹ (−J_q): the largest Δt with ω_eff(Δt) Δt ≤ 2 (ω_eff Δt grows with Δt;
+    bisection to 1 %), over both states, with the contact stiffness in J_q and in S̃ raised by
+    ``load_factor``^(1/3) (Hertz: k ∝ N^(1/3)) to cover wheel loads up to that multiple of the
+    states'. That bound is the step's own: the filtered contact modes stay below ω_eff Δt = 1/√β at
+    any load, and what bounds it is the rails' own modes (fastener stiffness, the modes' cut-off)."""
     off = model.track.offset  # the leading car's window
     dofs = np.concatenate([_wheelset_dofs(model, 0), np.arange(off, off + 2 * model.track.modes)])
     omega = 0.0
+    bound = float("inf")
+    eye = np.eye(len(dofs))
     for q in (q0, _flange_state(model, contact, line, q0, s_ref, v)):
         jq, _ = linearise(model, contact, line, q, np.zeros_like(q), s_ref, v, dofs=dofs)
-        omega = max(omega, float(np.sqrt(max(float(np.linalg.eigvals(-jq).real.max()), 0.0))))
-    return (2.0 / omega if omega > 0 else float("inf")), omega
+        om = float(np.sqrt(max(float(np.linalg.eigvals(-jq).real.max()), 0.0)))
+        omega = max(omega, om)
+        if om <= 0.0:
+            continue
+        if beta <= 0.0:
+            bound = min(bound, 2.0 / om)
+            continue
+        stiff = contact_stiffness_matrix(model, contact, line, q, s_ref, v, dofs)
+        c = load_factor ** (1.0 / 3.0)
+        kq = -jq + (c - 1.0) * stiff
+        kf = c * beta * stiff
+
+        def stable(dt: float) -> bool:
+            w2 = np.linalg.eigvals(np.linalg.solve(eye + dt * dt * kf, kq)).real.max()  # noqa: B023
+            return bool(w2 * dt * dt <= 4.0)
+
+        lo, hi = 2.0 / om, 1e-2  # the explicit bound holds: the filter only lowers the frequencies
+        if stable(hi):
+            lo = hi
+        while hi / lo > 1.01:
+            mid = float(np.sqrt(lo * hi))
+            if stable(mid):
+                lo = mid
+            else:
+                hi = mid
+        bound = min(bound, lo)
+    if beta <= 0.0:
+        bound = min(bound, rail_modes_bound(model))
+    return bound, omega
 
 
 def rail_point_mobility(model: TrainModel, s_ref: float) -> np.ndarray:
@@ -373,9 +467,11 @@ def time_step_bound(model: TrainModel, contact: ContactSetup, line: LineSamples,
     N^{2/3}, so the bound is scaled by ``load_factor^{-1/3}`` to cover wheel loads up to
     ``load_factor`` times static. With ``creep_damping="implicit"`` the bound is that of the
     step the kernel takes: accelerations filtered by (I + κΔt M⁻¹C)⁻¹ (:func:`kernel.creep_filter`).
-    On a flexible track the contact-on-rail-modes bound (:func:`_flexible_contact_bound`) does not
-    depend on the creep treatment: ``rail_contact`` = (``rail_contact_bound_s``,
-    ``rail_contact_omega_rad_s``) of an earlier call at the same state reuses it.
+    On a flexible track the contact-on-rail-modes bound (:func:`_flexible_contact_bound`) of the
+    explicit step does not depend on the creep damping: ``rail_contact`` = (``rail_contact_bound_s``,
+    ``rail_contact_omega_rad_s``) of an earlier call at the same state reuses it. With the rails'
+    rates in and the implicit treatment the filter takes the contact stiffness too, and the bound is
+    computed afresh.
     """
     if q0 is None:
         q0 = static_state(model, contact, line, s_ref, v)
@@ -396,10 +492,16 @@ def time_step_bound(model: TrainModel, contact: ContactSetup, line: LineSamples,
     if model.track.on:
         # the damped bound above holds the flexible rails (the creep damping acts on the wheelset);
         # the contact mode on the rails' modes bounds the step too (ω Δt < 2, Zhai 1996)
-        und, omega = rail_contact if rail_contact is not None else \
-            _flexible_contact_bound(model, contact, line, q0, s_ref, v)
+        # with the rails' rates in and the implicit treatment, the filter takes the contacts' normal
+        # stiffness too (kernel.flexible_creep_filter): its bound is the filtered modes'
+        beta = RAIL_CONTACT_BETA if contact.cp[L.CP_RAIL_VELOCITY] > 0.5 and kappa > 0.0 else 0.0
+        und, omega = rail_contact if rail_contact is not None and beta == 0.0 else \
+            _flexible_contact_bound(model, contact, line, q0, s_ref, v, beta, load_factor)
         best["rail_contact_bound_s"] = und
         best["rail_contact_omega_rad_s"] = omega
+        if beta > 0.0:
+            # that bound covers the load factor itself: undo the N^(1/3) scaling below for it
+            und *= load_factor ** (1.0 / 3.0)
         if und < best["time_step_bound_s"]:
             best["time_step_bound_s"] = und
             best["omega_max_rad_s"] = omega

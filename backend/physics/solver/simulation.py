@@ -45,7 +45,7 @@ from .validity import track_warnings
 #: Version of the dynamics' results: a change that moves them (not a speed-up) raises it, and
 #: a stored speed decision made by another version is recomputed by the nightly check
 #: (``decisions.service.inputs_digest`` includes it).
-DYNAMICS_MODEL_VERSION = 6
+DYNAMICS_MODEL_VERSION = 7
 DYNAMICS_MODEL_HISTORY = {
     1: "a run starting mid-line began on full track irregularity (its fade-in sat at the line's start)",
     2: "the irregularity fades in over the 10 m ahead of each run's own start",
@@ -58,6 +58,10 @@ DYNAMICS_MODEL_HISTORY = {
     6: "the flexible track takes the rails' velocities in the creepages unless the scenario leaves them out, "
        "with their creep damping treated implicitly together with the rails' modes (kernel.flexible_creep_filter) "
        "at the flexible track's own step (stored scenarios: migration 0013 turns their written-out false into unset)",
+    7: "the flexible track's implicit step takes the contacts' normal stiffness and the rails' modal damping "
+       "implicitly too, stable up to the rails' own modes' bound, and steps at 1.4e-4 s (was 7.1e-5 s); the "
+       "stability bounds use Zhai's one-step map as the time loop takes it (the position's 1.5 Δt² a term "
+       "was 1.0 Δt² a in the loop, so every damped bound moved)",
 }
 _CONTACT_CACHE: OrderedDict[str, tuple[ContactSetup, np.ndarray]] = OrderedDict()
 _PROFILE_CACHE: dict[str, Any] = {}
@@ -72,6 +76,14 @@ DEFAULT_MAX_STEP = 2.0e-4
 #: excitation is slow): 5 and 10 km/h on the yard line give the criteria within 2 % of the explicit
 #: run at its own step (docs/dynamics.md)
 IMPLICIT_MAX_STEP = 3.0e-4
+#: the default step's cap on the flexible track with the rails' rates in and the implicit treatment
+#: (kernel.flexible_creep_filter with the contact stiffness and the modal damping): stable up to the
+#: rails' own modes' bound (2.64e-4 s on the yard), faithful to the explicit step up to here. 1 car,
+#: yard, 25 km/h, max Q/P against 7.07e-5 s: S1002/60E1 0.6298 against 0.6309 (explicit 0.6306);
+#: the measured worn wheel on the worn rail (car7422 on site_b_hr, both rails) 0.6528 against 0.6505,
+#: where 2.1e-4 s gives 0.904 and 2.38e-4 s 0.993 (a conformal flange contact whose stiffness grows
+#: within a step beyond the filter's margin; docs/track.md)
+FLEXIBLE_IMPLICIT_MAX_STEP = 1.4e-4
 #: the implicit creep treatment costs ≈ 30 % more per step: with ``creep_damping = "auto"`` it is
 #: used only when it lengthens the step by more than this factor
 IMPLICIT_MIN_GAIN = 1.4
@@ -530,8 +542,11 @@ def simulate(
         stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping=creep_damping)
     if dt is None:
         # the implicit creep treatment keeps its validated cap; max_time_step_s lifts the explicit one
-        cap = IMPLICIT_MAX_STEP if creep_damping == "implicit" else (
-            DEFAULT_MAX_STEP if max_time_step_s is None else max_time_step_s)
+        if creep_damping == "implicit":
+            flexible_rates = model.track.on and contact.cp[L.CP_RAIL_VELOCITY] > 0.5
+            cap = FLEXIBLE_IMPLICIT_MAX_STEP if flexible_rates else IMPLICIT_MAX_STEP
+        else:
+            cap = DEFAULT_MAX_STEP if max_time_step_s is None else max_time_step_s
         dt = min(cap, 0.9 * stab["time_step_bound_s"])
     elif dt > stab["time_step_bound_s"]:
         raise TimeStepError(f"{field}: {dt:.3g} s exceeds the stability bound {stab['time_step_bound_s']:.3g} s "

@@ -160,23 +160,28 @@ def test_cli_simulate_track_flag(tmp_path, capsys):
     assert s["min_air_gap_mm"] == pytest.approx(s["lim"]["max_air_gap_mm"], abs=0.2)
 
 
-def test_the_rail_contact_bound_is_linearised_once(monkeypatch):
+@pytest.mark.parametrize("rates", [False, None])
+def test_the_rail_contact_bound_is_linearised_once(monkeypatch, rates):
     """With ``creep_damping = "auto"`` the step bound is taken for explicit and then, at low speed,
-    for implicit creep damping; the flexible rails' contact bound (the same for both) is linearised once."""
+    for implicit creep damping. Without the rails' rates in the creepages the flexible rails' contact
+    bound is the same for both and is linearised once. With them (the default) the implicit step takes
+    the contact stiffness into its filter, so its bound is its own: once for each treatment."""
     from backend.physics.solver import engine
 
     calls = []
     real = engine._flexible_contact_bound
 
     def counted(*args, **kwargs):
-        calls.append(1)
+        calls.append(args[6] if len(args) > 6 else kwargs.get("beta", 0.0))
         return real(*args, **kwargs)
 
     monkeypatch.setattr(engine, "_flexible_contact_bound", counted)
-    res = simulate(_yard(), cars=1, speed_kmh=5.0, irregularity="none", track="flexible", max_simulated_time_s=0.01)
+    sc = _yard()
+    sc = sc.model_copy(update={"solver": sc.solver.model_copy(update={"rail_velocity_in_creepage": rates})})
+    res = simulate(sc, cars=1, speed_kmh=5.0, irregularity="none", track="flexible", max_simulated_time_s=0.01)
     assert res.summary["outcome"]["status"] == "completed"
     assert res.summary["stability"]["creep_damping"] == "implicit"
-    assert len(calls) == 1
+    assert calls == ([0.0] if rates is False else [0.0, engine.RAIL_CONTACT_BETA])
 
 
 def _flexible_setup(monkeypatch, speed_kmh: float, **solver):
@@ -227,6 +232,93 @@ def test_rail_creep_bound_is_where_the_linearised_step_map_turns_unstable(monkey
     assert radius(2.0 / lam) > 1.2
 
 
+def test_the_flexible_cap_follows_the_small_step_on_the_conformal_worn_pair():
+    """The flexible track's implicit step at its cap (simulation.FLEXIBLE_IMPLICIT_MAX_STEP, 1.4e-4 s)
+    against 7.07e-5 s on the conformal pair that limits it: the measured worn wheel car7422 on the
+    measured worn rail site_b_hr (both rails; the sweeps' worn-worn profiles,
+    backend/physics/assessment/data), 1 car, 25 km/h, FRA 5 seed 1. The max Q/P agrees within 1 %
+    and lies at the same curving peak (measured 0.6528 and 0.6505, both at 87.0 m). At 2.1e-4 s the
+    same run gives 0.904 at 44.8 m and at 2.38e-4 s (0.9 × the stability bound) 0.993 at 44.4 m: a
+    conformal flange contact stiffens faster within a step than the filter's margin (docs/track.md)."""
+    from backend.physics.solver.simulation import FLEXIBLE_IMPLICIT_MAX_STEP
+
+    data = Path(__file__).resolve().parents[3] / "backend" / "physics" / "assessment" / "data"
+    worn = _yard().profiles.model_copy(update={"wheel": str(data / "worn_car7422.whl"),
+                                               "rail_left": str(data / "site_b_hr.prr"),
+                                               "rail_right": str(data / "site_b_hr.prr")})
+    out = {}
+    for dt in (None, 7.07e-5):
+        sc = _yard(profiles=worn, solver=_yard().solver.model_copy(update={"time_step_s": dt}))
+        r = simulate(sc, cars=1, speed_kmh=25.0, seed=1, track="flexible")
+        assert r.summary["outcome"]["status"] == "completed"
+        p = np.asarray(r.channels["wheel_vertical_force_P"])
+        q = np.asarray(r.channels["wheel_lateral_force_Q"])
+        qp = np.where(p > 1.0, q / np.maximum(p, 1.0), 0.0)
+        iw, it = np.unravel_index(int(np.argmax(qp)), qp.shape)
+        out[dt] = (float(qp.max()), float(np.asarray(r.channels["wheelset_chainage"])[iw // 2, it]),
+                   r.summary["time_step_s"])
+    assert out[None][2] == pytest.approx(FLEXIBLE_IMPLICIT_MAX_STEP)
+    assert out[None][0] == pytest.approx(out[7.07e-5][0], rel=0.01), out
+    assert abs(out[None][1] - out[7.07e-5][1]) < 1.0, out
+
+
+def _filtered_step_radius(model, contact, line, q, s_ref, v, dofs, jq, jv, dt, implicit_stiffness):
+    """Spectral radius of Zhai's one-step map of the linearised subsystem ``dofs`` with the
+    accelerations passed through the kernel's ``flexible_creep_filter`` at step dt (its matrix over
+    ``dofs``, column by column): creep damping implicit (κ 1 and RAIL_CREEP_KAPPA), and with
+    ``implicit_stiffness`` the contact stiffness (β Δt²) and the modes' damping too."""
+    from backend.physics.solver import engine, kernel
+    from backend.physics.solver.kernel.checked import Workspace
+    from backend.physics.solver.kernel.common import RAIL_CONTACT_BETA, RAIL_CREEP_KAPPA
+    from backend.physics.solver.kernel.track import flexible_creep_filter, flexible_creep_work
+    from backend.physics.solver.zhai import zhai_step_matrix
+
+    w = Workspace.for_model(model, contact)
+    acc = np.zeros(model.n_dof)
+    kernel.rhs(q, np.zeros_like(q), float(s_ref), float(v), 0.0, *engine._args(model, contact, line), w.trk_work,
+               w.frames, acc, False, w.rec_wheel, w.rec_pts, w.rec_lim, w.rec_cpl, w.status, w.work, w.cbuf, w.tp_all,
+               w.cdamp, w.cwork)
+    cidx, cmass = engine.creep_dof_map(model)
+    trk, tab = model.track.trk, model.track.tab
+    fw = flexible_creep_work(model.ws, trk)
+    bdt2 = RAIL_CONTACT_BETA * dt * dt if implicit_stiffness else 0.0
+    winv = 1.0 / (1.0 + dt * model.track.modal[1]) if implicit_stiffness else np.ones(model.track.modes)
+    f = np.zeros((len(dofs), len(dofs)))
+    for j, d in enumerate(dofs):
+        a = np.zeros(model.n_dof)
+        a[d] = 1.0
+        flexible_creep_filter(a, w.cdamp, w.cbuf, cidx, cmass, dt, RAIL_CREEP_KAPPA * dt, bdt2, winv, model.ws, trk,
+                              tab, w.trk_work, fw)
+        f[:, j] = a[dofs]
+    return float(np.max(np.abs(np.linalg.eigvals(zhai_step_matrix(f @ jq, f @ jv, dt)))))
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="linearises a 384-DOF model")
+def test_the_implicit_step_bound_is_where_the_filtered_step_map_turns_unstable(monkeypatch):
+    """The implicit step's bound (engine._flexible_contact_bound with β > 0) against the one-step map
+    of the linearised car's four wheelsets on their window's 2 × 189 modes at 5 km/h (the creep damping
+    the largest), the accelerations passed through the kernel's filter (Zhai 1996; Rosenbrock–Euler
+    for the creep and modal damping, Newmark's β Δt² on the contact stiffness: docs/track.md). With
+    the contact stiffness and the modal damping implicit the map is stable (spectral radius
+    ≤ 1 + 1e-6) at the step the engine takes (0.9 × the rails' own top mode's bound, 2.38e-4 s), and
+    unstable 10 % above the top mode's 2/ω; with the creep damping alone implicit it is unstable at
+    that step (measured 2.52). All four wheelsets move: the filter eliminates each wheelset's DOFs,
+    so a subsystem that held the trailing wheelsets would see their creep damping on the rails as
+    grounded and unfiltered (spectral radius 3.1 at this step)."""
+    model, contact, line, q0, s_ref, v, engine = _flexible_setup(monkeypatch, 5.0)
+    bound, _omega = engine._flexible_contact_bound(model, contact, line, q0, s_ref, v, engine.RAIL_CONTACT_BETA)
+    top = 2.0 / math.sqrt(float(model.track.modal[0].max()))
+    assert bound == pytest.approx(top, rel=0.02)
+    off = model.track.offset
+    dofs = np.concatenate([np.concatenate([engine._wheelset_dofs(model, k) for k in range(4)]),
+                           np.arange(off, off + 2 * model.track.modes)])
+    jq, jv = engine.linearise(model, contact, line, q0, np.zeros_like(q0), s_ref, v, dofs=dofs)
+    args = (model, contact, line, q0, s_ref, v, dofs, jq, jv)
+    assert _filtered_step_radius(*args, 0.9 * bound, True) <= 1.0 + 1e-6
+    assert _filtered_step_radius(*args, 1.1 * top, True) > 1.01
+    assert _filtered_step_radius(*args, 0.9 * bound, False) > 1.2
+
+
 def test_rail_velocity_in_the_creepages_sets_the_flexible_step(monkeypatch):
     """``solver.rail_velocity_in_creepage`` is accepted on the flexible track. With the explicit creep
     treatment the step bound then includes the rails' creep damping (``rail_creep_bound_s``), far
@@ -255,13 +347,17 @@ def test_rail_velocity_in_the_creepages_sets_the_flexible_step(monkeypatch):
 
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="2.4 million explicit steps")
 def test_the_implicit_rail_rates_follow_the_explicit_step_where_a_rail_head_slides():
-    """The flexible track with the rails' rates in the creepages at its own step (7.07e-5 s, the
-    implicit creep treatment, kernel.flexible_creep_filter) against the explicit step at 0.9 × the
-    rails' creep-damping bound (1.2e-6 s): 1 car, the yard example's FRA 5 seed 1, 15 km/h, chainage
-    0–12 m. Near 10 m the right wheel of axle 2 slides laterally on its rail head. Every wheel's Q and
-    P after the first 0.2 s (the settling) stay within 5 kN of the explicit run's (measured: 3.6 and
-    1.9 kN). With the saturated creep law's tangent in the filter instead of its secant the head's
-    slip is not damped and the difference reaches 34 kN in Q (docs/track.md)."""
+    """The flexible track with the rails' rates in the creepages at its own step (2.38e-4 s: the
+    implicit treatment of the creep damping, the contact stiffness and the modal damping,
+    kernel.flexible_creep_filter) against the explicit step at 0.9 × the rails' creep-damping bound
+    (1.2e-6 s): 1 car, the yard example's FRA 5 seed 1, 15 km/h, chainage 0–12 m. Near 10 m the right
+    wheel of axle 2 slides laterally on its rail head. After the first 0.2 s (the settling), every
+    wheel's Q and P averaged over 20 ms stay within 3 kN of the explicit run's (measured: 1.3 kN), and
+    fewer than 0.5 % of the samples differ by more than 5 kN (measured: 0.09 %, single samples where
+    the head's lateral rate is disturbed: the implicit step relaxes it over ≈ 10 steps, the explicit
+    one within microseconds; 3.6–7.1 kN already at 7.07e-5 s, depending on the step's phase). With the
+    saturated creep law's tangent in the filter instead of its secant the head's slip is not damped
+    and Q stands 20–25 kN off the explicit run's for 20 m of line (docs/track.md)."""
     runs = {}
     for mode in ("auto", "explicit"):
         sc = _yard(solver=_yard().solver.model_copy(update={"creep_damping": mode}),
@@ -269,13 +365,16 @@ def test_the_implicit_rail_rates_follow_the_explicit_step_where_a_rail_head_slid
         runs[mode] = simulate(sc, cars=1, speed_kmh=15.0, track="flexible")
     implicit, explicit = runs["auto"], runs["explicit"]
     assert implicit.summary["stability"]["creep_damping"] == "implicit"
-    assert implicit.summary["time_step_s"] > 50 * explicit.summary["time_step_s"]
+    assert implicit.summary["time_step_s"] > 100 * explicit.summary["time_step_s"]
     ti = np.asarray(implicit.channels["time"])
     te = np.asarray(explicit.channels["time"])
     late = ti > 0.2
+    n = max(1, int(round(0.02 / (ti[1] - ti[0]))))
     for name in ("wheel_lateral_force_Q", "wheel_vertical_force_P"):
         a = np.asarray(implicit.channels[name])
         b = np.asarray(explicit.channels[name])
         for iw in range(a.shape[0]):
-            worst = np.abs(a[iw] - np.interp(ti, te, b[iw]))[late].max()
-            assert worst < 5e3, (name, iw, worst)
+            d = (a[iw] - np.interp(ti, te, b[iw]))[late]
+            mean = np.convolve(d, np.ones(n) / n, mode="valid")
+            assert np.abs(mean).max() < 3e3, (name, iw, np.abs(mean).max())
+            assert (np.abs(d) > 5e3).mean() < 5e-3, (name, iw, (np.abs(d) > 5e3).mean())

@@ -19,7 +19,19 @@ import numpy as np
 import pytest
 
 from backend.physics.solver import layout as L
-from backend.physics.solver.kernel.common import NCD
+from backend.physics.solver.kernel.common import (
+    CB_KN,
+    CB_LEAD,
+    CB_N0Y,
+    CB_N0Z,
+    CB_NPT,
+    CB_PSI,
+    CB_RR,
+    CB_SIDE,
+    CB_YC,
+    NCB,
+    NCD,
+)
 from backend.physics.solver.kernel.track import _shape_index, flexible_creep_filter, flexible_creep_work
 from backend.physics.track.flexible import flexible_default
 from backend.physics.track.flexible.coupling import flexible_arrays
@@ -64,6 +76,55 @@ def _problem(track, seed, strength):
     n = DOF_OFFSET + track.n_modal
     a = rng.normal(0.0, 1.0, n)
     return ws, tw, cidx, cmass, cdamp, a, trk, tab
+
+
+def _points(nws, seed):
+    """Contact points of each wheelset for the stiffness term: one to three per wheel, tread to
+    flange (δ 0.02–1.2 rad), Hertz stiffness 0.2–2 GN/m, yaw up to 20 mrad."""
+    rng = np.random.default_rng(100 + seed)
+    cbuf = np.zeros((nws, 8, NCB))
+    for w in range(nws):
+        psi = rng.uniform(-0.02, 0.02)
+        npt = 0
+        for side in range(2):
+            sg = -1.0 if side == 0 else 1.0
+            for _ in range(int(rng.integers(1, 4))):
+                delta = rng.uniform(0.02, 1.2)
+                cbuf[w, npt, CB_SIDE] = side
+                cbuf[w, npt, CB_KN] = rng.uniform(2e8, 2e9)
+                cbuf[w, npt, CB_PSI] = psi
+                cbuf[w, npt, CB_N0Y] = sg * np.sin(delta)
+                cbuf[w, npt, CB_N0Z] = np.cos(delta)
+                cbuf[w, npt, CB_RR] = rng.uniform(0.35, 0.39)
+                cbuf[w, npt, CB_YC] = sg * rng.uniform(0.70, 0.76)
+                cbuf[w, npt, CB_LEAD] = rng.uniform(-0.01, 0.01)
+                npt += 1
+        cbuf[w, 0, CB_NPT] = npt
+    return cbuf
+
+
+def _stiffness_blocks(cbuf):
+    """Σ k_n g gᵀ per wheelset, g the gradient of each point's normal approach: the contact point at
+    r = (lead, yc, rr) from the wheelset centre moves by the translations and ω × r (ω = (roll, 0,
+    yaw)), the rail head under it by its own lateral and vertical; the approach is the relative
+    displacement along n = (−ψ n0y, n0y, n0z)."""
+    nws = cbuf.shape[0]
+    out = np.zeros((nws, NCD, NCD))
+    for w in range(nws):
+        for ip in range(int(cbuf[w, 0, CB_NPT])):
+            c = cbuf[w, ip]
+            nvec = np.array([-c[CB_PSI] * c[CB_N0Y], c[CB_N0Y], c[CB_N0Z]])
+            r = np.array([c[CB_LEAD], c[CB_YC], c[CB_RR]])
+            g = np.zeros(NCD)
+            for j, e in enumerate(np.eye(3)):  # x, y, z
+                g[j] = nvec @ e
+            g[3] = nvec @ np.cross([1.0, 0.0, 0.0], r)  # roll
+            g[4] = nvec @ np.cross([0.0, 0.0, 1.0], r)  # yaw
+            ro = 5 + 2 * int(c[CB_SIDE])
+            g[ro] = -nvec[1]
+            g[ro + 1] = -nvec[2]
+            out[w] += c[CB_KN] * np.outer(g, g)
+    return out
 
 
 def _jacobian(track, ws, tw, cidx, trk, tab, n):
@@ -113,7 +174,9 @@ def test_the_filter_solves_wheelsets_and_rail_modes_together(track, seed, streng
     rows = np.tile(np.r_[np.full(5, kdt), np.full(4, kdt_rail)], ws.shape[0])
     expected = np.linalg.solve(np.diag(mass) + jac.T @ (rows[:, None] * cblk) @ jac, mass * a)
     got = a.copy()
-    flexible_creep_filter(got, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, tab, tw, flexible_creep_work(ws, trk))
+    no_points = np.zeros((ws.shape[0], 1, NCB))
+    flexible_creep_filter(got, cdamp, no_points, cidx, cmass, kdt, kdt_rail, 0.0, np.ones(track.modes), ws, trk,
+                          tab, tw, flexible_creep_work(ws, trk))
     scale = np.abs(a).max()
     assert np.abs(got - expected).max() <= 1e-9 * scale
     # the correction is not trivially small: it changes the wheelsets' and the rails' accelerations
@@ -132,3 +195,47 @@ def test_the_filter_solves_wheelsets_and_rail_modes_together(track, seed, streng
     x = np.linalg.solve(np.eye(mob.shape[0]) + sep @ (rows[:, None] * cblk), jac @ a)
     one_by_one = a - (jac.T @ (rows * (cblk @ x))) / mass
     assert np.abs(one_by_one - expected).max() > 1e3 * np.abs(got - expected).max()
+
+
+@pytest.mark.parametrize("seed,strength", [(0, 1e5), (2, 1e7)])
+def test_the_filter_takes_the_contact_stiffness_and_modal_damping_implicitly(track, seed, strength):
+    """With the contacts' normal stiffness S (``bdt2`` = β Δt²) and the modes' own damping C_m
+    (``winv`` = 1 / (1 + Δt c_m)), the kernel's accelerations equal the dense solve of
+    (M + Δt C_m + Jᵀ (Δt K C + β Δt² S) J) a' = M a, S assembled here from each point's approach
+    gradient (:func:`_stiffness_blocks`), C_m the track's modal damping. At β Δt² k / m_head ≈ 1e2
+    (Δt 2.4e-4 s, k 1 GN/m, the head's 5 kg) the correction is large, and a filter that left S's
+    wheelset rows out, or the modal damping, would differ."""
+    ws, tw, cidx, cmass, cdamp, a, trk, tab = _problem(track, seed, strength)
+    cbuf = _points(ws.shape[0], seed)
+    dt = 2.4e-4
+    kdt, kdt_rail, bdt2 = dt, 2.0 * dt, dt * dt
+    jac, mass, cblk = _system(track, ws, tw, cidx, cmass, cdamp, trk, tab, a.size)
+    rows = np.tile(np.r_[np.full(5, kdt), np.full(4, kdt_rail)], ws.shape[0])
+    sblk = np.zeros_like(cblk)
+    for w, blk in enumerate(_stiffness_blocks(cbuf)):
+        sblk[NCD * w:NCD * (w + 1), NCD * w:NCD * (w + 1)] = blk
+    dmat = rows[:, None] * cblk + bdt2 * sblk
+    damp = track.modal[1]
+    wdiag = np.zeros(a.size)
+    for w0 in range(track.n_windows):
+        for side in range(2):
+            o = int(trk[w0, L.TK_OFFSET]) + side * track.modes
+            wdiag[o:o + track.modes] = dt * damp
+    lhs = np.diag(mass + wdiag) + jac.T @ dmat @ jac
+    expected = np.linalg.solve(lhs, mass * a)
+    got = a.copy()
+    flexible_creep_filter(got, cdamp, cbuf, cidx, cmass, kdt, kdt_rail, bdt2, 1.0 / (1.0 + dt * damp), ws, trk, tab,
+                          tw, flexible_creep_work(ws, trk))
+    scale = np.abs(a).max()
+    assert np.abs(got - expected).max() <= 1e-9 * scale
+    without = np.linalg.solve(np.diag(mass + wdiag) + jac.T @ (rows[:, None] * cblk) @ jac, mass * a)
+    assert np.abs(without - expected).max() > max(1e-3 * scale, 1e3 * np.abs(got - expected).max())
+    undamped = np.linalg.solve(np.diag(mass) + jac.T @ dmat @ jac, mass * a)
+    assert np.abs(undamped - expected).max() > 1e3 * np.abs(got - expected).max()
+    # S only on the rails' rows and columns (the wheel held): a different step
+    rail_only = sblk.copy()
+    for w in range(ws.shape[0]):
+        rail_only[NCD * w:NCD * w + 5, :] = 0.0
+        rail_only[:, NCD * w:NCD * w + 5] = 0.0
+    held = np.linalg.solve(np.diag(mass + wdiag) + jac.T @ (rows[:, None] * cblk + bdt2 * rail_only) @ jac, mass * a)
+    assert np.abs(held - expected).max() > 1e3 * np.abs(got - expected).max()

@@ -145,8 +145,10 @@ def test_auto_mode_stays_explicit_where_the_implicit_step_is_no_longer():
     explicit one, which costs ≈ 13 % less per flexible step: the implicit filter is taken only where
     its own bound lengthens the step by ``IMPLICIT_MIN_GAIN`` (the lumped track at 5 km/h: 3e-4 s
     against 1.4e-4 s). With the rails' rates in (the flexible track's default) the explicit step is
-    bounded by their creep damping (2e-6 s at 25 km/h), so "auto" takes the implicit treatment, at the
-    contact bound."""
+    bounded by their creep damping (2e-6 s at 25 km/h), so "auto" takes the implicit treatment, which
+    takes the contact stiffness implicitly too: stable up to the rails' own modes' bound (2.64e-4 s
+    on the yard), it steps at its validated cap ``FLEXIBLE_IMPLICIT_MAX_STEP`` (1.4e-4 s), more than
+    ``IMPLICIT_MIN_GAIN`` times the explicit step without the rates."""
     from backend.physics.solver import simulation as S
 
     sc = load_scenario(EXAMPLE)
@@ -160,7 +162,9 @@ def test_auto_mode_stays_explicit_where_the_implicit_step_is_no_longer():
     rates = flexible.model_copy(update={"solver": sc.solver})
     with_rates = simulate(rates, cars=1, speed_kmh=25.0, seed=0, max_simulated_time_s=0.01)
     assert with_rates.summary["stability"]["creep_damping"] == "implicit"
-    assert with_rates.summary["time_step_s"] == pytest.approx(res.summary["time_step_s"], rel=1e-6)
+    assert with_rates.summary["time_step_s"] == pytest.approx(
+        min(S.FLEXIBLE_IMPLICIT_MAX_STEP, 0.9 * with_rates.summary["stability"]["time_step_bound_s"]), rel=1e-9)
+    assert with_rates.summary["time_step_s"] > S.IMPLICIT_MIN_GAIN * res.summary["time_step_s"]
     lumped = simulate(sc, cars=1, speed_kmh=5.0, seed=0, max_simulated_time_s=0.01)
     assert lumped.summary["stability"]["creep_damping"] == "implicit"
     assert lumped.summary["time_step_s"] == pytest.approx(S.IMPLICIT_MAX_STEP)

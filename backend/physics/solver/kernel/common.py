@@ -109,7 +109,9 @@ CB_PN = 21
 CB_LEAD = 22  # longitudinal position of the point relative to the wheelset centre, track axes [m]
 CB_NPT = 23  # row 0 only: the number of points of the wheelset
 CB_SHARE = 24  # the point's share of its Hertz force where its patch overlaps another's (pass A)
-NCB = 25
+CB_KN = 25  # the point's normal contact stiffness dN/dδn (tangent, after the share) [N/m]
+CB_PSI = 26  # the wheelset's yaw relative to the track at the point's evaluation [rad]
+NCB = 27
 
 # creep damping block per wheelset (implicit treatment, :func:`creep_filter`): local DOF order
 # wheelset x, y, z, roll, yaw, left rail y, z, right rail y, z
@@ -122,6 +124,19 @@ CD_ROWS = 7  # work rows: gx, gy, gs, hx, hy, hs, quasi-static-spin projection
 #: 0.5 and −1: with κ = 1 that limit is an undamped period-2 oscillation. With κ = 2 they are 0.64
 #: and −0.39 (z² − z/4 − 1/4 = 0). The wheelset's own coordinates keep the engine's κ.
 RAIL_CREEP_KAPPA = 2.0
+#: β of the flexible track's implicit treatment of the normal contact stiffness
+#: (track.flexible_creep_filter): the step solves (M + Δt C_m + Jᵀ (Δt K C + β Δt² S) J) a' = M a,
+#: S the contacts' tangent normal stiffness, the stiffness term of Newmark's effective mass
+#: (Newmark 1959, J. Eng. Mech. Div. ASCE 85:67–94) taken on the stiff partition only, as in the
+#: implicit–explicit partitions of Hughes & Liu (1978, J. Appl. Mech. 45:371–374). A contact mode of
+#: frequency ω then steps at ω_eff² = ω² / (1 + β ω² Δt²), so ω_eff Δt < 1/√β at any stiffness:
+#: inside Zhai's ω Δt < 2 for β > ¼. Its price is an inertia β (ω Δt)² m added to the relative
+#: normal motion of wheel and rail head (m the head's ≈ 5 kg): at 2.4e-4 s and 1–2 GN/m, 17 kg for
+#: β = 0.3, 58 kg for β = 1. Measured on the 1-car yard at 25 km/h against the explicit step
+#: (max Q/P 0.631): β = 0.3 gives 0.633, β = 1 gives 1.32 (a flange impact at 43.8 m on a head
+#: made 12 times heavier). So β is the smallest with a margin above ¼:
+#: ω_eff Δt < 1.83, which holds while the stiffness rises by less than 20 % within one step.
+RAIL_CONTACT_BETA = 0.3
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")

@@ -120,6 +120,7 @@ from .common import (
     CB_F23,
     CB_F33,
     CB_K,
+    CB_KN,
     CB_LEAD,
     CB_LR,
     CB_LW,
@@ -129,6 +130,7 @@ from .common import (
     CB_N0Z,
     CB_NPT,
     CB_PN,
+    CB_PSI,
     CB_RR,
     CB_SHARE,
     CB_SIDE,
@@ -428,6 +430,7 @@ def share_overlaps(cbuf, w, start, stop):
         c3 = s ** (1.0 / 3.0)
         c2 = c3 * c3
         cbuf[w, i, CB_N] *= s
+        cbuf[w, i, CB_KN] *= s
         cbuf[w, i, CB_A] *= c3
         cbuf[w, i, CB_B] *= c3
         cbuf[w, i, CB_F11] *= c2
@@ -595,9 +598,11 @@ def contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk
                 if model == 0 and cp[CP_NORMAL] > 0.5:
                     nf = cp[CP_K_LINEAR] * pn
                     cbrt = nf ** (1.0 / 3.0)
+                    kn = cp[CP_K_LINEAR]
                 else:
                     cbrt = math.sqrt(pn / hc)  # N^(1/3)
                     nf = cbrt * cbrt * cbrt  # N = (δn / C)^(3/2)
+                    kn = 1.5 * nf / pn
                 a_s = sa * cbrt
                 b_s = sb * cbrt
                 if model != 0:
@@ -661,6 +666,8 @@ def contact_points(q, qd, s_ref, v, body, ws, cp, tab_header, tab_data, trk, trk
                 cbuf[w, npt, CB_PN] = pn
                 cbuf[w, npt, CB_LEAD] = rx
                 cbuf[w, npt, CB_SHARE] = 1.0
+                cbuf[w, npt, CB_KN] = kn
+                cbuf[w, npt, CB_PSI] = psi
                 npt += 1
             if share:
                 share_overlaps(cbuf, w, first, npt)

@@ -27,6 +27,7 @@ from .common import (
     NCB,
     NCD,
     NFRAME,
+    RAIL_CONTACT_BETA,
     RAIL_CREEP_KAPPA,
     borrowed,
     solve_in_place,
@@ -197,6 +198,12 @@ def run_loop(
     # the flexible rails' rates in the creepages: the filter solves wheelsets and modes together
     flex_creep = flex and csol == NCD and kdt > 0.0
     fw = flexible_creep_work(ws, trk)
+    # and their normal contact stiffness (β Δt² S) and the modes' own damping (W = I + Δt C_m)
+    bdt2 = RAIL_CONTACT_BETA * dt * dt if flex_creep else 0.0
+    winv = np.ones(max(1, int(trk[0, TK_MODES])))
+    if flex_creep:
+        for m in range(int(trk[0, TK_MODES])):
+            winv[m] = 1.0 / (1.0 + dt * trk_modal[1, m])
     s = s_start
     t = t_start
     irec = irec0
@@ -241,11 +248,12 @@ def run_loop(
         do_rec = (step % rec_every == 0) and irec < nrec_max
         rhs(bq, bqd, s, v, vdot, bbody, bconn, bws, brail, bcp, bth, btd, bline, line_s0, line_ds,
             blim, blimt, bgp, bcpl, btrk, btrt, btrm, btrw, bframes, ba, do_rec, brw, brp, brl, brc, bst, bwork, bcbuf, btp, bcd, bcw)
-        if kdt > 0.0 and v > 1e-3:
-            if flex_creep:
-                flexible_creep_filter(a, cdamp, cidx, cmass, kdt, RAIL_CREEP_KAPPA * dt, ws, trk, trk_tab, trk_work, fw)
-            else:
-                creep_filter(a, cdamp, cidx, cmass, kdt, cmat, cvec, csol)
+        if flex_creep:
+            # the creep block is zero below 1e-3 m/s; the contact stiffness is filtered at any speed
+            flexible_creep_filter(a, cdamp, cbuf, cidx, cmass, kdt, RAIL_CREEP_KAPPA * dt, bdt2, winv, ws, trk, trk_tab,
+                                  trk_work, fw)
+        elif kdt > 0.0 and v > 1e-3:
+            creep_filter(a, cdamp, cidx, cmass, kdt, cmat, cvec, csol)
         nbad = 0  # branch-free count (vectorises); NaN counts as bad
         for i in range(n):
             nbad += 0 if (abs(a[i]) < 1e12 and abs(q[i]) < 1e3) else 1

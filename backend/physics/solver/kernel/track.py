@@ -34,6 +34,15 @@ from ..layout import (
     W_CAR,
 )
 from .common import (
+    CB_KN,
+    CB_LEAD,
+    CB_N0Y,
+    CB_N0Z,
+    CB_NPT,
+    CB_PSI,
+    CB_RR,
+    CB_SIDE,
+    CB_YC,
     FASTMATH,
     SECTION_INLINE,
     solve_in_place,
@@ -190,26 +199,65 @@ def _axpy(alpha, x, y):
         y[k] += alpha * x[k]
 
 
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline=SECTION_INLINE)
+def _contact_stiffness(dmat, cbuf, w, bdt2):
+    """Add β Δt² Σ k_n g gᵀ of wheelset ``w``'s contact points to its local block ``dmat``.
+
+    g is the gradient of the point's normal approach δn over the local DOFs (wheelset x, y, z,
+    roll, yaw; the rail head's lateral and vertical under each wheel): δn grows with the wheel's
+    contact point moving along n = (−ψ n0y, n0y, n0z) relative to the rail's, the point at
+    (rx, yc, rr) from the wheelset centre. The force on the wheel is −N n, so its generalised
+    forces are −N g and the tangent stiffness k_n g gᵀ, k_n = dN/dδn (``CB_KN``).
+    """
+    npt = int(cbuf[w, 0, CB_NPT])
+    for ip in range(npt):
+        kn = cbuf[w, ip, CB_KN] * bdt2
+        if not (kn > 0.0):
+            continue
+        psi = cbuf[w, ip, CB_PSI]
+        n0y = cbuf[w, ip, CB_N0Y]
+        n0z = cbuf[w, ip, CB_N0Z]
+        rr = cbuf[w, ip, CB_RR]
+        yc = cbuf[w, ip, CB_YC]
+        rx = cbuf[w, ip, CB_LEAD]
+        ro = 5 + 2 * int(cbuf[w, ip, CB_SIDE])
+        g0 = -psi * n0y
+        g3 = -rr * n0y + yc * n0z
+        g4 = n0y * (psi * yc + rx)
+        idx = (0, 1, 2, 3, 4, ro, ro + 1)
+        gv = (g0, n0y, n0z, g3, g4, -n0y, -n0z)
+        for i in range(7):
+            ki = kn * gv[i]
+            for j in range(7):
+                dmat[idx[i], idx[j]] += ki * gv[j]
+
+
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab, tw, fw):
-    """The implicit creep-damping treatment on the flexible track with the rails' rates in the
-    creepages: a ← (M + Δt Jᵀ K C J)⁻¹ M a over the wheelsets and the rails' modes together.
+def flexible_creep_filter(a, cdamp, cbuf, cidx, cmass, kdt, kdt_rail, bdt2, winv, ws, trk, trk_tab, tw, fw):
+    """The implicit treatment of the creep damping, the normal contact stiffness and the rails' modal
+    damping on the flexible track with the rails' rates in the creepages:
+    a ← (M + Δt C_m + Jᵀ (Δt K C + β Δt² S) J)⁻¹ M a over the wheelsets and the rails' modes together.
 
     C is each wheelset's creep damping block (``contact_loads``; local DOFs wheelset x, y, z, roll,
-    yaw and the rail head's lateral y + h φ and vertical z under each wheel), J maps the global rates
-    to those local rates (the wheelset's own DOFs; for the rails the mode shapes at the wheel,
-    Σ φ_m(x) η̇_m), M the masses (1 for the mass-normalised modes), K = κ on the rows of each kind:
-    ``kdt`` = κΔt on the wheelset's, ``kdt_rail`` on the rails'. The wheels of one car load the same
-    window's modes, so their rail coordinates are coupled through the rail's point and transfer
-    mobilities R_kl = Σ_m φ_m(x_k) φ_m(x_l) (+ h² over the roll modes for the head's lateral motion).
-    With x the filtered local accelerations, (I + Δt K J M⁻¹ Jᵀ C) x = J a: the wheelset DOFs are
-    eliminated per wheelset (5 × 5), the rails' 4 coordinates of every wheelset are solved per window
-    (4 n × 4 n for its n wheelsets), and the modes take a − Δt Jᵀ K C x. It is the linearly implicit
-    (Rosenbrock–Euler) correction of ``creep_filter`` on the lumped rails, whose point mobility is
-    1/m; a steady state (a = 0) is unchanged.
+    yaw and the rail head's lateral y + h φ and vertical z under each wheel), S its contacts' tangent
+    normal stiffness (:func:`_contact_stiffness`; ``bdt2`` = β Δt², 0 leaves it out), J maps the
+    global rates to those local rates (the wheelset's own DOFs; for the rails the mode shapes at the
+    wheel, Σ φ_m(x) η̇_m), M the masses (1 for the mass-normalised modes), K = κ on the rows of each
+    kind: ``kdt`` = κΔt on the wheelset's, ``kdt_rail`` on the rails'. C_m is the modes' own (modal)
+    damping, ``winv`` = 1 / (1 + Δt c_m) per mode (ones: left out). The wheels of one car load the
+    same window's modes, so their rail coordinates are coupled through the rail's point and transfer
+    mobilities R_kl = Σ_m φ_m(x_k) φ_m(x_l) / (1 + Δt c_m) (+ h² over the roll modes for the head's
+    lateral motion). With D = Δt K C + β Δt² S per wheelset, W = I + Δt C_m and x the filtered local
+    accelerations, (I + J M̃⁻¹ Jᵀ D) x = J M̃⁻¹ M a (M̃ = M on the wheelsets, W on the modes): the
+    wheelset DOFs are eliminated per wheelset (5 × 5), the rails' 4 coordinates of every wheelset are
+    solved per window (4 n × 4 n for its n wheelsets), and the modes take W⁻¹ (a − Jᵀ D x). The
+    creep and damping parts are the linearly implicit (Rosenbrock–Euler) correction of
+    ``creep_filter`` on the lumped rails, whose point mobility is 1/m; the stiffness part lowers the
+    contact modes' frequency as seen by the explicit step (``RAIL_CONTACT_BETA``). A steady state
+    (a = 0) is unchanged.
 
-    Three things this needs, each measured on the 1-car yard run against the explicit step of
-    1–2 µs (docs/track.md):
+    Three things the creep part needs, each measured on the 1-car yard run against the explicit
+    step of 1–2 µs (docs/track.md):
     - the transfer mobilities: 1–2 % of the point mobility laterally and up to 7 % vertically between
       wheelsets 2.5 m apart, but without them Q/P is 1.70 at 15 km/h where the explicit step gives 0.61;
     - C the secant of the saturated creep law (``contact_loads``), not its tangent: where a rail head
@@ -222,7 +270,7 @@ def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab
 
     ``fw``: the work arrays of :func:`flexible_creep_work`.
     """
-    shp, rmob, wmat, wrhs, emat, evec, brl, big, brhs, wlist = fw
+    shp, rmob, wmat, wrhs, emat, evec, brl, big, brhs, wlist, dmat, shw = fw
     r = int(trk[0, TK_MODES])
     head = trk[0, TK_HEAD]
     m_lat0 = int(trk[0, TK_BLOCK])
@@ -239,11 +287,22 @@ def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab
             i, f = _shape_index(trk, tw[2 * w, TW_X])
             g = 1.0 - f
             row = shp[n, 0:r]
+            roww = shw[n, 0:r]
             ta = trk_tab[i, 0:r]
             tb = trk_tab[i + 1, 0:r]
+            wv = winv[0:r]
             for m in range(row.shape[0]):
                 row[m] = ta[m] * g + tb[m] * f
+                roww[m] = row[m] * wv[m]
             wlist[n] = w
+            # D = Δt K C (+ β Δt² S)
+            d = dmat[n]
+            for i in range(9):
+                kk = kdt if i < 5 else kdt_rail
+                for j in range(9):
+                    d[i, j] = kk * cdamp[w, i, j]
+            if bdt2 > 0.0:
+                _contact_stiffness(d, cbuf, w, bdt2)
             n += 1
         if n == 0:
             continue
@@ -251,65 +310,67 @@ def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab
         # sums run over slices, which numba indexes without the wrap-around check, so they vectorise
         for k in range(n):
             for j in range(k, n):
-                sy = _dot(shp[k, m_lat0:m_vert0], shp[j, m_lat0:m_vert0])
-                sz = _dot(shp[k, m_vert0:m_roll0], shp[j, m_vert0:m_roll0])
-                sr = _dot(shp[k, m_roll0:m_end], shp[j, m_roll0:m_end])
+                sy = _dot(shp[k, m_lat0:m_vert0], shw[j, m_lat0:m_vert0])
+                sz = _dot(shp[k, m_vert0:m_roll0], shw[j, m_vert0:m_roll0])
+                sr = _dot(shp[k, m_roll0:m_end], shw[j, m_roll0:m_end])
                 rmob[0, k, j] = sy + head * head * sr
                 rmob[0, j, k] = rmob[0, k, j]
                 rmob[1, k, j] = sz
                 rmob[1, j, k] = sz
         for k in range(n):
             w = wlist[k]
-            # the rails' local accelerations J a under this wheelset: left y, z, right y, z
-            brl[k, 0] = (_dot(shp[k, m_lat0:m_vert0], a[bl + m_lat0:bl + m_vert0])
-                         + head * _dot(shp[k, m_roll0:m_end], a[bl + m_roll0:bl + m_end]))
-            brl[k, 1] = _dot(shp[k, m_vert0:m_roll0], a[bl + m_vert0:bl + m_roll0])
-            brl[k, 2] = (_dot(shp[k, m_lat0:m_vert0], a[br + m_lat0:br + m_vert0])
-                         + head * _dot(shp[k, m_roll0:m_end], a[br + m_roll0:br + m_end]))
-            brl[k, 3] = _dot(shp[k, m_vert0:m_roll0], a[br + m_vert0:br + m_roll0])
-            # wheelset block: (I + kdt D C_ww) [p | Q] = [b_w | kdt D C_wr], D = M_w⁻¹
+            d = dmat[k]
+            # the rails' local accelerations J W⁻¹ a under this wheelset: left y, z, right y, z
+            brl[k, 0] = (_dot(shw[k, m_lat0:m_vert0], a[bl + m_lat0:bl + m_vert0])
+                         + head * _dot(shw[k, m_roll0:m_end], a[bl + m_roll0:bl + m_end]))
+            brl[k, 1] = _dot(shw[k, m_vert0:m_roll0], a[bl + m_vert0:bl + m_roll0])
+            brl[k, 2] = (_dot(shw[k, m_lat0:m_vert0], a[br + m_lat0:br + m_vert0])
+                         + head * _dot(shw[k, m_roll0:m_end], a[br + m_roll0:br + m_end]))
+            brl[k, 3] = _dot(shw[k, m_vert0:m_roll0], a[br + m_vert0:br + m_roll0])
+            # wheelset block: (I + M_w⁻¹ D_ww) [p | Q] = [b_w | M_w⁻¹ D_wr]
             rhs = wrhs[k]
             for i in range(5):
-                km = kdt / cmass[w, i]
+                km = 1.0 / cmass[w, i]
                 for j in range(5):
-                    wmat[i, j] = km * cdamp[w, i, j]
+                    wmat[i, j] = km * d[i, j]
                 wmat[i, i] += 1.0
                 rhs[i, 0] = a[cidx[w, i]]
                 for j in range(4):
-                    rhs[i, 1 + j] = km * cdamp[w, i, 5 + j]
+                    rhs[i, 1 + j] = km * d[i, 5 + j]
             solve_in_place(wmat, rhs, wmat.shape[0])
-            # E = C_rr − C_rw Q and e = C_rw p
+            # E = D_rr − D_rw Q and e = D_rw p
             for i in range(4):
                 e = 0.0
                 for m in range(5):
-                    e += cdamp[w, 5 + i, m] * rhs[m, 0]
+                    e += d[5 + i, m] * rhs[m, 0]
                 evec[k, i] = e
                 for j in range(4):
-                    acc = cdamp[w, 5 + i, 5 + j]
+                    acc = d[5 + i, 5 + j]
                     for m in range(5):
-                        acc -= cdamp[w, 5 + i, m] * rhs[m, 1 + j]
+                        acc -= d[5 + i, m] * rhs[m, 1 + j]
                     emat[k, i, j] = acc
-        # the rails' coordinates of the window: (I + kdt R E) x_r = b_r − kdt R e, with R_(k,i),(l,i)
-        # = the mobility of coordinate i's direction between wheelsets k and l (same rail, same
-        # direction; the rails and the directions are not coupled by the modes)
+        # the rails' coordinates of the window: (I + R E) x_r = b_r − R e, with R_(k,i),(l,i) = the
+        # mobility of coordinate i's direction between wheelsets k and l (same rail, same direction;
+        # the rails and the directions are not coupled by the modes)
         nr = 4 * n
         for k in range(n):
             for i in range(4):
                 ri = 4 * k + i
-                d = i % 2
+                dd = i % 2
                 acc = brl[k, i]
                 for j in range(n):
-                    acc -= kdt_rail * rmob[d, k, j] * evec[j, i]
+                    acc -= rmob[dd, k, j] * evec[j, i]
                 brhs[ri, 0] = acc
                 for j in range(n):
-                    rkj = kdt_rail * rmob[d, k, j]
+                    rkj = rmob[dd, k, j]
                     for c in range(4):
                         big[ri, 4 * j + c] = rkj * emat[j, i, c]
                 big[ri, ri] += 1.0
         solve_in_place(big, brhs, nr)
-        # back: the wheelsets' x_w = p − Q x_r; the modes a − kdt Jᵀ z with z = C_rw x_w + C_rr x_r
+        # back: the wheelsets' x_w = p − Q x_r; the modes a − Jᵀ z with z = D_rw x_w + D_rr x_r
         for k in range(n):
             w = wlist[k]
+            d = dmat[k]
             rhs = wrhs[k]
             for i in range(5):
                 acc = rhs[i, 0]
@@ -319,10 +380,10 @@ def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab
             for i in range(4):
                 z = 0.0
                 for m in range(5):
-                    z += cdamp[w, 5 + i, m] * a[cidx[w, m]]
+                    z += d[5 + i, m] * a[cidx[w, m]]
                 for j in range(4):
-                    z += cdamp[w, 5 + i, 5 + j] * brhs[4 * k + j, 0]
-                evec[k, i] = kdt_rail * z  # reused: the correction's local loads
+                    z += d[5 + i, 5 + j] * brhs[4 * k + j, 0]
+                evec[k, i] = z  # reused: the correction's local loads
         for k in range(n):
             _axpy(-evec[k, 0], shp[k, m_lat0:m_vert0], a[bl + m_lat0:bl + m_vert0])
             _axpy(-head * evec[k, 0], shp[k, m_roll0:m_end], a[bl + m_roll0:bl + m_end])
@@ -330,6 +391,9 @@ def flexible_creep_filter(a, cdamp, cidx, cmass, kdt, kdt_rail, ws, trk, trk_tab
             _axpy(-evec[k, 2], shp[k, m_lat0:m_vert0], a[br + m_lat0:br + m_vert0])
             _axpy(-head * evec[k, 2], shp[k, m_roll0:m_end], a[br + m_roll0:br + m_end])
             _axpy(-evec[k, 3], shp[k, m_vert0:m_roll0], a[br + m_vert0:br + m_roll0])
+        for m in range(r):
+            a[bl + m] *= winv[m]
+            a[br + m] *= winv[m]
 
 
 @njit(cache=True)
@@ -349,4 +413,4 @@ def flexible_creep_work(ws, trk):
             nmax = max(nmax, c)
     return (np.zeros((nmax, r)), np.zeros((2, nmax, nmax)), np.zeros((5, 5)), np.zeros((nmax, 5, 5)),
             np.zeros((nmax, 4, 4)), np.zeros((nmax, 4)), np.zeros((nmax, 4)), np.zeros((4 * nmax, 4 * nmax)),
-            np.zeros((4 * nmax, 1)), np.zeros(nmax, np.int64))
+            np.zeros((4 * nmax, 1)), np.zeros(nmax, np.int64), np.zeros((nmax, 9, 9)), np.zeros((nmax, r)))
