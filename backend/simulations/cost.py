@@ -59,7 +59,7 @@ RAIL_CREEP_STEP_S_PER_KMH = 8.7e-8
 #: [s] ...
 FLEXIBLE_IMPLICIT_STEP_S = 1.4e-4
 #: ... except at low speed, where the wheelset's creep damping bounds it: 8.8e-5 s at 5 km/h starting
-#: in the R 65 m curve (9.7e-5 s bound), the cap from 10 km/h; taken as proportional to speed below
+#: in the R 65 m curve (0.9 × its 9.73e-5 s bound: 8.76e-5 s), the cap from 10 km/h; taken as proportional to speed below
 #: 8 km/h [s per km/h]
 FLEXIBLE_IMPLICIT_STEP_S_PER_KMH = 1.75e-5
 #: Its cost per step over the flexible track's without the rails' rates: 1.8 for 1 car and 1.9 for 6

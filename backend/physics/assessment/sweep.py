@@ -698,7 +698,8 @@ def model_limitations(scenario: Any) -> list[str]:
             return []
     if not isinstance(scenario, Scenario):
         return []
-    return track_warnings(scenario.track.model, scenario.solver.rail_rates(scenario.track.model))
+    return track_warnings(scenario.track.model, scenario.solver.rail_rates(scenario.track.model),
+                          time_step_s=scenario.solver.time_step_s, creep_damping=scenario.solver.creep_damping)
 
 
 def _unsupported(request: SweepRequest, decisions: Mapping[str, Decision]) -> dict[str, Decision]:

@@ -9,6 +9,7 @@ the records into named channels and an outcome.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -344,6 +345,7 @@ def _flexible_contact_bound(model: TrainModel, contact: ContactSetup, line: Line
     off = model.track.offset  # the leading car's window
     dofs = np.concatenate([_wheelset_dofs(model, 0), np.arange(off, off + 2 * model.track.modes)])
     omega = 0.0
+    filtered_omega = 0.0
     bound = float("inf")
     eye = np.eye(len(dofs))
     for q in (q0, _flange_state(model, contact, line, q0, s_ref, v)):
@@ -360,11 +362,14 @@ def _flexible_contact_bound(model: TrainModel, contact: ContactSetup, line: Line
         kq = -jq + (c - 1.0) * stiff
         kf = c * beta * stiff
 
+        def omega_eff2(dt: float) -> float:
+            return float(np.linalg.eigvals(np.linalg.solve(eye + dt * dt * kf, kq)).real.max())  # noqa: B023
+
         def stable(dt: float) -> bool:
-            w2 = np.linalg.eigvals(np.linalg.solve(eye + dt * dt * kf, kq)).real.max()  # noqa: B023
-            return bool(w2 * dt * dt <= 4.0)
+            return omega_eff2(dt) * dt * dt <= 4.0
 
         lo, hi = 2.0 / om, 1e-2  # the explicit bound holds: the filter only lowers the frequencies
+        assert stable(lo), "the filtered contact modes at the explicit bound"
         if stable(hi):
             lo = hi
         while hi / lo > 1.01:
@@ -373,7 +378,13 @@ def _flexible_contact_bound(model: TrainModel, contact: ContactSetup, line: Line
                 lo = mid
             else:
                 hi = mid
-        bound = min(bound, lo)
+        if lo < bound:
+            bound = lo
+            filtered_omega = float(np.sqrt(max(omega_eff2(lo), 0.0)))
+    if beta > 0.0 and math.isfinite(bound):
+        # the filtered bound's governing frequency (the rails' own top mode on the yard), not the
+        # unfiltered contact mode's
+        omega = filtered_omega
     if beta <= 0.0:
         bound = min(bound, rail_modes_bound(model))
     return bound, omega
@@ -489,6 +500,7 @@ def time_step_bound(model: TrainModel, contact: ContactSetup, line: LineSamples,
             best = out
     assert best is not None, "the model has no wheelset"
     best = dict(best)
+    filtered_bound = float("inf")
     if model.track.on:
         # the damped bound above holds the flexible rails (the creep damping acts on the wheelset);
         # the contact mode on the rails' modes bounds the step too (ω Δt < 2, Zhai 1996)
@@ -500,9 +512,8 @@ def time_step_bound(model: TrainModel, contact: ContactSetup, line: LineSamples,
         best["rail_contact_bound_s"] = und
         best["rail_contact_omega_rad_s"] = omega
         if beta > 0.0:
-            # that bound covers the load factor itself: undo the N^(1/3) scaling below for it
-            und *= load_factor ** (1.0 / 3.0)
-        if und < best["time_step_bound_s"]:
+            filtered_bound = und  # it covers the load factor itself (below)
+        if beta == 0.0 and und < best["time_step_bound_s"]:
             best["time_step_bound_s"] = und
             best["omega_max_rad_s"] = omega
         if contact.cp[L.CP_RAIL_VELOCITY] > 0.5 and kappa == 0.0:
@@ -519,6 +530,10 @@ def time_step_bound(model: TrainModel, contact: ContactSetup, line: LineSamples,
     best["load_factor"] = load_factor
     best["linear_bound_s"] = best["time_step_bound_s"]
     best["time_step_bound_s"] = best["time_step_bound_s"] * load_factor ** (-1.0 / 3.0)
+    if filtered_bound < best["time_step_bound_s"]:
+        best["time_step_bound_s"] = filtered_bound
+        best["linear_bound_s"] = filtered_bound
+        best["omega_max_rad_s"] = best["rail_contact_omega_rad_s"]
     best["creep_damping"] = creep_damping
     return best
 

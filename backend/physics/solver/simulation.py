@@ -40,7 +40,7 @@ from .engine import (
 )
 from .line_samples import LineSamples, from_track
 from .profile_contact import TrackAssembly, profile_contact, with_contact_options
-from .validity import track_warnings
+from .validity import FLEXIBLE_IMPLICIT_MAX_STEP, track_warnings
 
 #: Version of the dynamics' results: a change that moves them (not a speed-up) raises it, and
 #: a stored speed decision made by another version is recomputed by the nightly check
@@ -76,14 +76,6 @@ DEFAULT_MAX_STEP = 2.0e-4
 #: excitation is slow): 5 and 10 km/h on the yard line give the criteria within 2 % of the explicit
 #: run at its own step (docs/dynamics.md)
 IMPLICIT_MAX_STEP = 3.0e-4
-#: the default step's cap on the flexible track with the rails' rates in and the implicit treatment
-#: (kernel.flexible_creep_filter with the contact stiffness and the modal damping): stable up to the
-#: rails' own modes' bound (2.64e-4 s on the yard), faithful to the explicit step up to here. 1 car,
-#: yard, 25 km/h, max Q/P against 7.07e-5 s: S1002/60E1 0.6298 against 0.6309 (explicit 0.6306);
-#: the measured worn wheel on the worn rail (car7422 on site_b_hr, both rails) 0.6528 against 0.6505,
-#: where 2.1e-4 s gives 0.904 and 2.38e-4 s 0.993 (a conformal flange contact whose stiffness grows
-#: within a step beyond the filter's margin; docs/track.md)
-FLEXIBLE_IMPLICIT_MAX_STEP = 1.4e-4
 #: the implicit creep treatment costs ≈ 30 % more per step: with ``creep_damping = "auto"`` it is
 #: used only when it lengthens the step by more than this factor
 IMPLICIT_MIN_GAIN = 1.4
@@ -430,8 +422,9 @@ def simulate(
     time_step_s : float, optional
     max_time_step_s : float, optional
         Cap of the default step (0.9 × the stability bound) with explicit creep damping [s]
-        instead of ``DEFAULT_MAX_STEP`` (the implicit treatment keeps ``IMPLICIT_MAX_STEP``, and
-        which of the two ``auto`` picks does not change): the wear loop's load cases, whose
+        instead of ``DEFAULT_MAX_STEP`` (the implicit treatment keeps ``IMPLICIT_MAX_STEP``, on the
+        flexible track with the rails' rates ``FLEXIBLE_IMPLICIT_MAX_STEP``, and which of the two
+        ``auto`` picks does not change): the wear loop's load cases, whose
         time-integrated wear converges at the stability-bounded step (docs/studies/ding2022.md),
         use ``backend.physics.wear.simulation.WEAR_MAX_TIME_STEP``. A given ``time_step_s`` (or the
         scenario's) wins.
@@ -524,9 +517,10 @@ def simulate(
         # step taken, not which treatment takes it
         explicit_dt = min(DEFAULT_MAX_STEP, 0.9 * stab["time_step_bound_s"])
         # a given step beyond the explicit bound needs the filter; a chosen one wants it only where
-        # its own bound lengthens the step by IMPLICIT_MIN_GAIN: on the flexible track the rails'
-        # contact modes bound both alike (7.9e-5 s on the yard), and there the explicit step is the
-        # cheaper one (the filter costs ≈ 13 % of a flexible step)
+        # its own bound lengthens the step by IMPLICIT_MIN_GAIN: on the flexible track without the
+        # rails' rates the rails' contact modes bound both alike (7.9e-5 s on the yard), and there the
+        # explicit step is the cheaper one (the filter costs ≈ 13 % of a flexible step); with them the
+        # explicit step is bounded by their creep damping (≈ 1e-6 s), and the implicit one is taken
         if dt is not None and dt > stab["time_step_bound_s"] or (
                 dt is None and explicit_dt * IMPLICIT_MIN_GAIN < DEFAULT_MAX_STEP):
             implicit = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping="implicit",
@@ -541,7 +535,7 @@ def simulate(
     else:
         stab = time_step_bound(model, contact, samples, s_ref_start, v_min, q0=q0, creep_damping=creep_damping)
     if dt is None:
-        # the implicit creep treatment keeps its validated cap; max_time_step_s lifts the explicit one
+        # the implicit treatments keep their validated caps; max_time_step_s lifts the explicit one
         if creep_damping == "implicit":
             flexible_rates = model.track.on and contact.cp[L.CP_RAIL_VELOCITY] > 0.5
             cap = FLEXIBLE_IMPLICIT_MAX_STEP if flexible_rates else IMPLICIT_MAX_STEP
@@ -592,7 +586,8 @@ def simulate(
                                "right": {"tread": zones[1][0], "flange": zones[1][1]}}
     res.summary["contact_jumps"] = list(getattr(contact, "jumps", ()))
     res.summary["rail_velocity_in_creepage"] = bool(scenario.solver.rail_velocity_in_creepage)
-    res.summary["track_warnings"] = track_warnings(track_model, bool(scenario.solver.rail_velocity_in_creepage))
+    res.summary["track_warnings"] = track_warnings(track_model, bool(scenario.solver.rail_velocity_in_creepage),
+                                                   time_step_s=dt, creep_damping=creep_damping)
     res.channels = _select(res.channels, scenario.channels)
     res.channels["static_axle_load"] = np.array(params.static_axle_load)
     # the flange coefficient per rail (what Nadal's limit takes); the tread's beside it

@@ -161,7 +161,7 @@ def test_cli_simulate_track_flag(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("rates", [False, None])
-def test_the_rail_contact_bound_is_linearised_once(monkeypatch, rates):
+def test_the_rail_contact_bound_is_linearised_once_per_treatment(monkeypatch, rates):
     """With ``creep_damping = "auto"`` the step bound is taken for explicit and then, at low speed,
     for implicit creep damping. Without the rails' rates in the creepages the flexible rails' contact
     bound is the same for both and is linearised once. With them (the default) the implicit step takes
@@ -232,6 +232,7 @@ def test_rail_creep_bound_is_where_the_linearised_step_map_turns_unstable(monkey
     assert radius(2.0 / lam) > 1.2
 
 
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="two whole-line runs")
 def test_the_flexible_cap_follows_the_small_step_on_the_conformal_worn_pair():
     """The flexible track's implicit step at its cap (simulation.FLEXIBLE_IMPLICIT_MAX_STEP, 1.4e-4 s)
     against 7.07e-5 s on the conformal pair that limits it: the measured worn wheel car7422 on the
@@ -300,8 +301,8 @@ def test_the_implicit_step_bound_is_where_the_filtered_step_map_turns_unstable(m
     the largest), the accelerations passed through the kernel's filter (Zhai 1996; Rosenbrock–Euler
     for the creep and modal damping, Newmark's β Δt² on the contact stiffness: docs/track.md). With
     the contact stiffness and the modal damping implicit the map is stable (spectral radius
-    ≤ 1 + 1e-6) at the step the engine takes (0.9 × the rails' own top mode's bound, 2.38e-4 s), and
-    unstable 10 % above the top mode's 2/ω; with the creep damping alone implicit it is unstable at
+    ≤ 1 + 1e-6) at 0.9 × the bound (2.38e-4 s; the default step is capped lower, at 1.4e-4 s, for
+    fidelity), and unstable 10 % above the rails' top mode's 2/ω; with the creep damping alone implicit it is unstable at
     that step (measured 2.52). All four wheelsets move: the filter eliminates each wheelset's DOFs,
     so a subsystem that held the trailing wheelsets would see their creep damping on the rails as
     grounded and unfiltered (spectral radius 3.1 at this step)."""
@@ -347,17 +348,17 @@ def test_rail_velocity_in_the_creepages_sets_the_flexible_step(monkeypatch):
 
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="2.4 million explicit steps")
 def test_the_implicit_rail_rates_follow_the_explicit_step_where_a_rail_head_slides():
-    """The flexible track with the rails' rates in the creepages at its own step (2.38e-4 s: the
-    implicit treatment of the creep damping, the contact stiffness and the modal damping,
-    kernel.flexible_creep_filter) against the explicit step at 0.9 × the rails' creep-damping bound
-    (1.2e-6 s): 1 car, the yard example's FRA 5 seed 1, 15 km/h, chainage 0–12 m. Near 10 m the right
-    wheel of axle 2 slides laterally on its rail head. After the first 0.2 s (the settling), every
-    wheel's Q and P averaged over 20 ms stay within 3 kN of the explicit run's (measured: 1.3 kN), and
-    fewer than 0.5 % of the samples differ by more than 5 kN (measured: 0.09 %, single samples where
-    the head's lateral rate is disturbed: the implicit step relaxes it over ≈ 10 steps, the explicit
-    one within microseconds; 3.6–7.1 kN already at 7.07e-5 s, depending on the step's phase). With the
-    saturated creep law's tangent in the filter instead of its secant the head's slip is not damped
-    and Q stands 20–25 kN off the explicit run's for 20 m of line (docs/track.md)."""
+    """The flexible track with the rails' rates in the creepages at its default step (the cap,
+    1.4e-4 s: the implicit treatment of the creep damping, the contact stiffness and the modal
+    damping, kernel.flexible_creep_filter) against the explicit step at 0.9 × the rails'
+    creep-damping bound (1.2e-6 s): 1 car, the yard example's FRA 5 seed 1, 15 km/h, chainage 0–12 m.
+    Near 10 m the right wheel of axle 2 slides laterally on its rail head. After the first 0.2 s (the
+    settling), every wheel's Q and P averaged over 20 ms stay within 3 kN of the explicit run's
+    (measured: 0.61 kN; 1.33 kN at 2.38e-4 s), and fewer than 0.5 % of the samples differ by more than
+    5 kN (single samples where the head's lateral rate is disturbed: the implicit step relaxes it over
+    several steps, the explicit one within microseconds; 3.6–7.1 kN at 7.07e-5 s, depending on the
+    step's phase). With the saturated creep law's tangent in the filter instead of its secant the
+    head's slip is not damped: 38.9 kN over 20 ms (docs/track.md)."""
     runs = {}
     for mode in ("auto", "explicit"):
         sc = _yard(solver=_yard().solver.model_copy(update={"creep_damping": mode}),
@@ -378,3 +379,28 @@ def test_the_implicit_rail_rates_follow_the_explicit_step_where_a_rail_head_slid
             mean = np.convolve(d, np.ones(n) / n, mode="valid")
             assert np.abs(mean).max() < 3e3, (name, iw, np.abs(mean).max())
             assert (np.abs(d) > 5e3).mean() < 5e-3, (name, iw, (np.abs(d) > 5e3).mean())
+
+
+def test_a_flexible_step_above_the_cap_carries_a_warning():
+    """A scenario may ask the flexible track's implicit step for any step up to its stability bound
+    (2.64e-4 s on the yard), but above ``FLEXIBLE_IMPLICIT_MAX_STEP`` (1.4e-4 s) the step was not
+    faithful on the conformal worn pair (docs/track.md): the run's ``track_warnings`` say so, and a
+    sweep of that scenario is not resolved (``model_limitations``). At the cap, and unset, nothing."""
+    from backend.physics.assessment.sweep import model_limitations
+    from backend.physics.solver.validity import FLEXIBLE_IMPLICIT_MAX_STEP
+
+    def flexible(dt):
+        sc = _yard(solver=_yard().solver.model_copy(update={"time_step_s": dt}))
+        return sc.model_copy(update={"track": sc.track.model_copy(update={"model": "flexible"})})
+
+    above = simulate(flexible(2.0e-4), cars=1, speed_kmh=V_KMH, irregularity="none", max_simulated_time_s=0.02)
+    assert above.summary["outcome"]["status"] == "completed"
+    assert len(above.summary["track_warnings"]) == 1
+    assert "0.0002 s" in above.summary["track_warnings"][0] and "solver.time_step_s" in above.summary["track_warnings"][0]
+    assert model_limitations(flexible(2.0e-4)) == above.summary["track_warnings"]
+    at_cap = simulate(flexible(FLEXIBLE_IMPLICIT_MAX_STEP), cars=1, speed_kmh=V_KMH, irregularity="none",
+                      max_simulated_time_s=0.02)
+    assert at_cap.summary["track_warnings"] == [] and model_limitations(flexible(None)) == []
+    # the explicit treatment at a step above the cap is the explicit bound's business, not this warning's
+    assert model_limitations(flexible(2.0e-4).model_copy(update={"solver": flexible(2.0e-4).solver.model_copy(
+        update={"creep_damping": "explicit"})})) == []

@@ -131,8 +131,8 @@ RAIL_CREEP_KAPPA = 2.0
 #: implicit–explicit partitions of Hughes & Liu (1978, J. Appl. Mech. 45:371–374). A contact mode of
 #: frequency ω then steps at ω_eff² = ω² / (1 + β ω² Δt²), so ω_eff Δt < 1/√β at any stiffness:
 #: inside Zhai's ω Δt < 2 for β > ¼. Its price is an inertia β (ω Δt)² m added to the relative
-#: normal motion of wheel and rail head (m the head's ≈ 5 kg): at 2.4e-4 s and 1–2 GN/m, 17 kg for
-#: β = 0.3, 58 kg for β = 1. Measured on the 1-car yard at 25 km/h against the explicit step
+#: normal motion of wheel and rail head (m the head's ≈ 5 kg): at 2.4e-4 s and 1 GN/m, 17 kg for
+#: β = 0.3, 58 kg for β = 1 (twice that at 2 GN/m). Measured on the 1-car yard at 25 km/h against the explicit step
 #: (max Q/P 0.631): β = 0.3 gives 0.633, β = 1 gives 1.32 (a flange impact at 43.8 m on a head
 #: made 12 times heavier). So β is the smallest with a margin above ¼:
 #: ω_eff Δt < 1.83, which holds while the stiffness rises by less than 20 % within one step.

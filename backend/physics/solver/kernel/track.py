@@ -305,6 +305,10 @@ def flexible_creep_filter(a, cdamp, cbuf, cidx, cmass, kdt, kdt_rail, bdt2, winv
                 _contact_stiffness(d, cbuf, w, bdt2)
             n += 1
         if n == 0:
+            # no wheel on this window: its modes take their damping's W⁻¹ alone
+            for m in range(r):
+                a[bl + m] *= winv[m]
+                a[br + m] *= winv[m]
             continue
         # mobilities between the window's wheel positions (both rails share the window's modes); the
         # sums run over slices, which numba indexes without the wrap-around check, so they vectorise
