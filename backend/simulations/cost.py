@@ -55,7 +55,7 @@ FLEXIBLE_COST_FACTOR = 2.0
 #: creep block) [s per km/h] (a scenario forcing ``creep_damping = "explicit"``).
 RAIL_CREEP_STEP_S_PER_KMH = 8.7e-8
 #: The implicit treatment of the rails' rates (kernel.flexible_creep_filter, with the contact
-#: stiffness and the modes' damping) steps at its validated cap (simulation.FLEXIBLE_IMPLICIT_MAX_STEP)
+#: stiffness and the modes' damping) steps at its validated cap (solver.validity.FLEXIBLE_IMPLICIT_MAX_STEP)
 #: [s] ...
 FLEXIBLE_IMPLICIT_STEP_S = 1.4e-4
 #: ... except at low speed, where the wheelset's creep damping bounds it: 8.8e-5 s at 5 km/h starting

@@ -234,7 +234,7 @@ def test_rail_creep_bound_is_where_the_linearised_step_map_turns_unstable(monkey
 
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="two whole-line runs")
 def test_the_flexible_cap_follows_the_small_step_on_the_conformal_worn_pair():
-    """The flexible track's implicit step at its cap (simulation.FLEXIBLE_IMPLICIT_MAX_STEP, 1.4e-4 s)
+    """The flexible track's implicit step at its cap (solver.validity.FLEXIBLE_IMPLICIT_MAX_STEP, 1.4e-4 s)
     against 7.07e-5 s on the conformal pair that limits it: the measured worn wheel car7422 on the
     measured worn rail site_b_hr (both rails; the sweeps' worn-worn profiles,
     backend/physics/assessment/data), 1 car, 25 km/h, FRA 5 seed 1. The max Q/P agrees within 1 %
