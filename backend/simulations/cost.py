@@ -22,6 +22,7 @@ from sqlalchemy.orm import Session
 from backend.api.errors import Problem
 from backend.physics.scenario import MAX_SIMULATED_TIME_S, Scenario, ScenarioError, scenario_from_dict
 from backend.physics.solver.engine import MAX_RECORD_BYTES, record_floats
+from backend.physics.solver.validity import FLEXIBLE_IMPLICIT_MAX_STEP
 
 #: CPU time of one time step per car of the compiled loop [s]: benchmarks/dynamics.py (Zhou2023
 #: yard line at 25 km/h, profile contact, 2e-4 s step) measures 10.7 µs per step per car for 1
@@ -55,9 +56,8 @@ FLEXIBLE_COST_FACTOR = 2.0
 #: creep block) [s per km/h] (a scenario forcing ``creep_damping = "explicit"``).
 RAIL_CREEP_STEP_S_PER_KMH = 8.7e-8
 #: The implicit treatment of the rails' rates (kernel.flexible_creep_filter, with the contact
-#: stiffness and the modes' damping) steps at its validated cap (solver.validity.FLEXIBLE_IMPLICIT_MAX_STEP)
-#: [s] ...
-FLEXIBLE_IMPLICIT_STEP_S = 1.4e-4
+#: stiffness and the modes' damping) steps at its validated cap [s] ...
+FLEXIBLE_IMPLICIT_STEP_S = FLEXIBLE_IMPLICIT_MAX_STEP
 #: ... except at low speed, where the wheelset's creep damping bounds it: 8.8e-5 s at 5 km/h starting
 #: in the R 65 m curve (0.9 × its 9.73e-5 s bound: 8.76e-5 s), the cap from 10 km/h; taken as proportional to speed below
 #: 8 km/h [s per km/h]

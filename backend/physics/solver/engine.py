@@ -275,6 +275,15 @@ def _wheelset_dofs(model: TrainModel, w: int) -> np.ndarray:
     return np.asarray(dofs)
 
 
+def _wheel_shape_row(model: TrainModel, w: int, s_ref: float) -> np.ndarray:
+    """Wheelset ``w``'s row of its window's mode shapes (both wheels of a wheelset share it), on the
+    kernel's cell of the mode-shape grid."""
+    trk, tab = model.track.trk, model.track.tab
+    x = s_ref + model.body[int(model.ws[w, L.W_BODY]), L.B_OFFSET] - trk[int(model.ws[w, L.W_CAR]), L.TK_X0]
+    i, f = shape_index(trk, x)
+    return tab[i] * (1.0 - f) + tab[i + 1] * f
+
+
 def contact_stiffness_matrix(model: TrainModel, contact: ContactSetup, line: LineSamples, q: np.ndarray,
                              s_ref: float, v: float, dofs: np.ndarray) -> np.ndarray:
     """M⁻¹ Jᵀ S J over the global DOFs ``dofs`` (the leading wheelset and its car's window modes) at
@@ -285,7 +294,7 @@ def contact_stiffness_matrix(model: TrainModel, contact: ContactSetup, line: Lin
     _, rec = accelerations(model, contact, line, q, np.zeros_like(q), s_ref, v, record=True)
     cbuf = rec["contact_points"]
     cidx, cmass = creep_dof_map(model)
-    trk, tab = model.track.trk, model.track.tab
+    trk = model.track.trk
     head = trk[0, L.TK_HEAD]
     r = model.track.modes
     b = [int(trk[0, L.TK_BLOCK + d]) for d in range(4)]
@@ -302,9 +311,7 @@ def contact_stiffness_matrix(model: TrainModel, contact: ContactSetup, line: Lin
             if int(cidx[w, i]) in pos:
                 jac[i, pos[int(cidx[w, i])]] = 1.0
                 mass[pos[int(cidx[w, i])]] = cmass[w, i]
-        x = s_ref + model.body[int(model.ws[w, L.W_BODY]), L.B_OFFSET] - trk[win, L.TK_X0]
-        i, f = shape_index(trk, x)
-        sh = tab[i] * (1.0 - f) + tab[i + 1] * f
+        sh = _wheel_shape_row(model, w, s_ref)
         for side in range(2):
             o = base + side * r
             cols = [pos[o + m] for m in range(r)]
@@ -395,16 +402,12 @@ def rail_point_mobility(model: TrainModel, s_ref: float) -> np.ndarray:
     flexible rail, head lateral (y + h φ) and vertical. The window's modes are mass-normalised, so
     a force F at the point accelerates it by Σ φ_m(x)² F (h² Σ φ_m(x)² for the roll modes, loaded
     by the moment h F)."""
-    trk, tab = model.track.trk, model.track.tab
+    trk = model.track.trk
     head = trk[0, L.TK_HEAD]
     blocks = [int(trk[0, L.TK_BLOCK + d]) for d in range(4)]
     out = np.zeros((model.n_wheels, 2))
     for iw in range(model.n_wheels):
-        w = iw // 2
-        win = int(model.ws[w, L.W_CAR])
-        x = s_ref + model.body[int(model.ws[w, L.W_BODY]), L.B_OFFSET] - trk[win, L.TK_X0]
-        i, f = shape_index(trk, x)  # the kernel's cell on the mode-shape grid
-        sh = tab[i] * (1.0 - f) + tab[i + 1] * f
+        sh = _wheel_shape_row(model, iw // 2, s_ref)
         g = [float(np.sum(sh[blocks[d]:blocks[d + 1]] ** 2)) for d in range(3)]
         out[iw] = (g[0] + head * head * g[2], g[1])
     return out
